@@ -1,0 +1,123 @@
+//! # rollguard-config
+//!
+//! Loads rollguard's two kinds of file in two stages, like ripgrep's low- and
+//! high-level arguments: a raw serde struct that mirrors the file exactly
+//! (unknown keys are errors), then one validating conversion into the typed
+//! [`rollguard_core::Platform`] and [`rollguard_core::Settings`]. Nothing
+//! reads configuration by string key after that.
+//!
+//! ```
+//! let husky = rollguard_config::load_platform("husky").unwrap();
+//! assert_eq!(husky.platform.geometry.track_m, 0.5708);
+//! let bad = rollguard_config::parse_platform("inline", "[geometry]\ntrack_m = -1\n");
+//! assert!(bad.is_err());
+//! ```
+
+#![warn(missing_docs)]
+
+mod monitor_file;
+mod platform_file;
+
+pub use monitor_file::{parse_settings, RawMonitor, RawMonitorFile};
+pub use platform_file::{parse_platform, RawPlatformFile};
+
+use std::path::{Path, PathBuf};
+
+use rollguard_core::{InvalidParam, Platform, Settings};
+
+/// The platform files shipped in `platforms/`, compiled in so that
+/// `--platform husky` works from any directory.
+pub const BUILTIN_PLATFORMS: &[(&str, &str)] = &[
+    ("husky", include_str!("../../../platforms/husky.toml")),
+    ("jackal", include_str!("../../../platforms/jackal.toml")),
+];
+
+/// A platform with where it came from.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LoadedPlatform {
+    /// The `name` key of the file.
+    pub name: String,
+    /// The built-in name or the file path it was read from.
+    pub source: String,
+    /// The validated parameters.
+    pub platform: Platform,
+}
+
+/// Why a file could not be used. Every variant says which file; parse and
+/// validation errors also say which field, what was expected and what was
+/// found.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    /// The file could not be read.
+    #[error("cannot read `{path}`: {source}")]
+    Read {
+        /// The path.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// The file is not valid TOML or does not match the schema (a missing,
+    /// unknown or mistyped key).
+    #[error("`{source_name}`: {message}")]
+    Parse {
+        /// File path or built-in name.
+        source_name: String,
+        /// The parser's message, with line, column and key.
+        message: String,
+    },
+    /// A value is outside its allowed range.
+    #[error("`{source_name}`: {error}")]
+    Invalid {
+        /// File path or built-in name.
+        source_name: String,
+        /// Which field, what was expected, what was found.
+        error: InvalidParam,
+    },
+    /// Neither a built-in platform name nor an existing file.
+    #[error("unknown platform `{0}`: not a built-in ({builtins}) and no such file", builtins = builtin_names())]
+    UnknownPlatform(String),
+}
+
+fn builtin_names() -> String {
+    BUILTIN_PLATFORMS
+        .iter()
+        .map(|(n, _)| *n)
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// Loads a platform by built-in name (`husky`, `jackal`) or by path.
+pub fn load_platform(name_or_path: &str) -> Result<LoadedPlatform, ConfigError> {
+    if let Some((_, text)) = BUILTIN_PLATFORMS.iter().find(|(n, _)| *n == name_or_path) {
+        return parse_platform(name_or_path, text);
+    }
+    let path = Path::new(name_or_path);
+    if !path.exists() {
+        return Err(ConfigError::UnknownPlatform(name_or_path.to_string()));
+    }
+    let text = read(path)?;
+    parse_platform(&path.display().to_string(), &text)
+}
+
+/// Loads monitor settings from a file (see `config/monitor.example.toml`).
+pub fn load_settings(path: &Path) -> Result<Settings, ConfigError> {
+    let text = read(path)?;
+    parse_settings(&path.display().to_string(), &text)
+}
+
+fn read(path: &Path) -> Result<String, ConfigError> {
+    std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+pub(crate) fn parse_toml<T: serde::de::DeserializeOwned>(
+    source_name: &str,
+    text: &str,
+) -> Result<T, ConfigError> {
+    toml::from_str(text).map_err(|e| ConfigError::Parse {
+        source_name: source_name.to_string(),
+        message: e.to_string(),
+    })
+}

@@ -1,0 +1,242 @@
+//! What the monitor decided on one tick, and why.
+
+use crate::kinematics::Twist;
+use crate::rollover::Side;
+
+/// The safety class of the current state (DESIGN.md §3, the paper's
+/// safeable / critical / unsafe sets).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Class {
+    /// Every command the platform could be executing next period leads to a
+    /// state from which braking keeps the index under the limit.
+    Safeable,
+    /// Braking now is still safe, but not every command is.
+    Critical,
+    /// Braking now is not guaranteed to keep the index under the limit.
+    Unsafe,
+    /// No assessment was possible (invalid or stale input).
+    Unknown,
+}
+
+impl Class {
+    /// Lower-case name, as printed and in JSON.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Class::Safeable => "safeable",
+            Class::Critical => "critical",
+            Class::Unsafe => "unsafe",
+            Class::Unknown => "unknown",
+        }
+    }
+}
+
+/// What the monitor did with the proposed command.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Action {
+    /// Passed unchanged.
+    Pass,
+    /// Scaled down by `limit_scale` in (0, 1).
+    Limit,
+    /// Replaced by the stop command (0, 0).
+    Brake,
+}
+
+impl Action {
+    /// Lower-case name, as printed and in JSON.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Action::Pass => "pass",
+            Action::Limit => "limit",
+            Action::Brake => "brake",
+        }
+    }
+}
+
+/// Which input was rejected.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Field {
+    /// The time passed to `step`.
+    Now,
+    /// The measurement time stamp.
+    StateStamp,
+    /// Measured forward speed.
+    MeasuredSpeed,
+    /// Measured turn rate.
+    MeasuredTurnRate,
+    /// Slope inclination.
+    Slope,
+    /// Heading relative to the fall line.
+    Heading,
+    /// Proposed forward speed.
+    CommandSpeed,
+    /// Proposed turn rate.
+    CommandTurnRate,
+}
+
+impl Field {
+    /// snake_case name of the input.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Field::Now => "now_s",
+            Field::StateStamp => "state.stamp_s",
+            Field::MeasuredSpeed => "state.twist.v_mps",
+            Field::MeasuredTurnRate => "state.twist.w_radps",
+            Field::Slope => "state.attitude.slope_rad",
+            Field::Heading => "state.attitude.heading_from_fall_line_rad",
+            Field::CommandSpeed => "command.v_mps",
+            Field::CommandTurnRate => "command.w_radps",
+        }
+    }
+}
+
+/// Why a decision came out as it did. No allocation: the numbers ride along.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Reason {
+    /// Every reachable command is recoverable; passed.
+    Safeable,
+    /// Critical state, but the proposed command keeps braking safe; passed.
+    CommandRecoverable,
+    /// Critical state and the proposed command would not; braked.
+    CommandUnrecoverable,
+    /// Critical state; the command was scaled to the largest verified safe
+    /// fraction.
+    CommandLimited,
+    /// Braking is not guaranteed to stay under the limit; braking anyway.
+    Unrecoverable,
+    /// The slope is too steep for the terrain friction to guarantee a stop.
+    CannotStopOnSlope,
+    /// A recent intervention is held so that it does not flap.
+    ReleaseHold,
+    /// An input was NaN or infinite.
+    NonFinite(Field),
+    /// An input was outside its physical or platform range.
+    OutOfRange {
+        /// Which input.
+        field: Field,
+        /// The value found.
+        value: f64,
+        /// The largest magnitude accepted.
+        limit: f64,
+    },
+    /// The measured state is older than the configured maximum age.
+    StaleState {
+        /// How old it was, s.
+        age_s: f64,
+    },
+    /// `now_s` went backwards relative to the previous call.
+    ClockWentBackwards,
+    /// Paper mode: both the predicted and the critical LTR are below 1.
+    PaperSafeable,
+    /// Paper mode: the critical LTR of Eq. 8 reaches 1.
+    PaperCritical,
+    /// Paper mode: the predicted LTR reaches 1.
+    PaperUnsafe,
+    /// Paper mode: between decision instants the last decision holds.
+    PaperHold,
+}
+
+impl Reason {
+    /// A stable machine-readable code.
+    pub fn code(&self) -> &'static str {
+        match self {
+            Reason::Safeable => "safeable",
+            Reason::CommandRecoverable => "command_recoverable",
+            Reason::CommandUnrecoverable => "command_unrecoverable",
+            Reason::CommandLimited => "command_limited",
+            Reason::Unrecoverable => "unrecoverable",
+            Reason::CannotStopOnSlope => "cannot_stop_on_slope",
+            Reason::ReleaseHold => "release_hold",
+            Reason::NonFinite(_) => "non_finite_input",
+            Reason::OutOfRange { .. } => "out_of_range_input",
+            Reason::StaleState { .. } => "stale_state",
+            Reason::ClockWentBackwards => "clock_went_backwards",
+            Reason::PaperSafeable => "paper_safeable",
+            Reason::PaperCritical => "paper_critical",
+            Reason::PaperUnsafe => "paper_unsafe",
+            Reason::PaperHold => "paper_hold",
+        }
+    }
+}
+
+impl core::fmt::Display for Reason {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            Reason::Safeable => f.write_str("every command reachable next period can still brake safely"),
+            Reason::CommandRecoverable => f.write_str("critical: the proposed command still leaves a safe stop"),
+            Reason::CommandUnrecoverable => f.write_str("critical: the proposed command would leave no safe stop; braking"),
+            Reason::CommandLimited => f.write_str("critical: the proposed command is scaled to the largest fraction that leaves a safe stop"),
+            Reason::Unrecoverable => f.write_str("unsafe: no stop is guaranteed to stay under the limit; braking"),
+            Reason::CannotStopOnSlope => f.write_str("unsafe: terrain friction cannot guarantee a stop on this slope; braking"),
+            Reason::ReleaseHold => f.write_str("holding a recent intervention (release hold)"),
+            Reason::NonFinite(field) => write!(f, "input `{}` is not finite; fail-safe brake", field.as_str()),
+            Reason::OutOfRange { field, value, limit } => write!(
+                f,
+                "input `{}` = {} is outside [-{limit}, {limit}]; fail-safe brake",
+                field.as_str(),
+                value
+            ),
+            Reason::StaleState { age_s } => write!(f, "measured state is {age_s:.3} s old; fail-safe brake"),
+            Reason::ClockWentBackwards => f.write_str("time went backwards; fail-safe brake"),
+            Reason::PaperSafeable => f.write_str("paper: |LTR| and |LTR_crit| below 1"),
+            Reason::PaperCritical => f.write_str("paper: |LTR_crit| (Eq. 8) reaches 1; braking"),
+            Reason::PaperUnsafe => f.write_str("paper: predicted |LTR| (Eq. 7) reaches 1; braking"),
+            Reason::PaperHold => f.write_str("paper: holding the last decision until the next decision instant"),
+        }
+    }
+}
+
+/// One tick's verdict.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Decision {
+    /// The state's safety class.
+    pub class: Class,
+    /// What was done with the proposed command.
+    pub action: Action,
+    /// The command to send to the platform.
+    pub output: Twist,
+    /// Fraction of the proposed command that was kept (1 pass, 0 brake).
+    pub limit_scale: f64,
+    /// Peak predicted index over the horizon of the *proposed* command
+    /// (NaN when class is `Unknown`).
+    pub peak_index: f64,
+    /// Side that peak belongs to.
+    pub peak_side: Side,
+    /// Peak predicted index over the horizon of the *output* command.
+    pub output_peak_index: f64,
+    /// Index of the measured state now.
+    pub index_now: f64,
+    /// Side of the index now.
+    pub index_now_side: Side,
+    /// Limit minus `peak_index` (negative: the proposed command exceeds it).
+    pub margin: f64,
+    /// Predicted time until the proposed command's index first reaches the
+    /// limit, s; `None` if it never does within the horizon.
+    pub time_to_limit_s: Option<f64>,
+    /// Why.
+    pub reason: Reason,
+}
+
+impl Decision {
+    /// The fail-safe decision: brake, no assessment.
+    pub fn fail_safe(reason: Reason) -> Self {
+        Self {
+            class: Class::Unknown,
+            action: Action::Brake,
+            output: Twist::ZERO,
+            limit_scale: 0.0,
+            peak_index: f64::NAN,
+            peak_side: Side::Right,
+            output_peak_index: f64::NAN,
+            index_now: f64::NAN,
+            index_now_side: Side::Right,
+            margin: f64::NAN,
+            time_to_limit_s: None,
+            reason,
+        }
+    }
+
+    /// True when the proposed command was changed.
+    pub fn intervened(&self) -> bool {
+        self.action != Action::Pass
+    }
+}

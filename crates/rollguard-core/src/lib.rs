@@ -1,0 +1,65 @@
+//! # rollguard-core
+//!
+//! The `no_std` heart of rollguard: a runtime monitor that protects
+//! skid-steer ground robots from untripped rollovers. Each tick it takes the
+//! autonomy's proposed velocity command, the measured speed, turn rate and
+//! terrain attitude, predicts with a motion model and a rollover index
+//! whether executing the command could tip the robot, and passes, limits or
+//! brakes.
+//!
+//! No clock, files, threads, allocation or panics: time and state are
+//! passed to [`Monitor::step`], so a simulator, a ROS node and bag replay all
+//! drive the same function.
+//!
+//! ```
+//! use rollguard_core::{presets, Action, Attitude, Class, MeasuredState, Monitor, Settings, Twist};
+//!
+//! let mut monitor = Monitor::new(presets::jackal(), Settings::default()).unwrap();
+//! // A Jackal on a 40° slope with the downhill side on its right, driving at
+//! // 1 m/s and turning left (loading the downhill side) at 2.5 rad/s, is asked
+//! // to tighten the turn to 3.6 rad/s:
+//! let state = MeasuredState {
+//!     twist: Twist::new(1.0, 2.5),
+//!     attitude: Attitude::new(40f64.to_radians(), 90f64.to_radians()),
+//!     stamp_s: 10.0,
+//! };
+//! let d = monitor.step(10.0, &state, Twist::new(1.0, 3.6));
+//! assert_eq!((d.class, d.action), (Class::Critical, Action::Brake));
+//! assert_eq!(d.output, Twist::ZERO);
+//! println!("peak {:.2} > limit: {}", d.peak_index, d.reason);
+//! ```
+//!
+//! Sign conventions are REP-103 throughout (x forward, y left, ω
+//! counter-clockwise positive); see [`kinematics`] and [`terrain`].
+
+#![cfg_attr(not(feature = "std"), no_std)]
+#![warn(missing_docs)]
+#![deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+#![cfg_attr(test, allow(clippy::unwrap_used, clippy::expect_used, clippy::panic))]
+
+pub mod decision;
+pub mod error_bounds;
+pub mod kinematics;
+pub mod math;
+pub mod matrix;
+pub mod model;
+pub mod monitor;
+pub mod paper;
+pub mod platform;
+pub mod presets;
+mod reach;
+pub mod rollover;
+pub mod settings;
+pub mod terrain;
+
+pub use decision::{Action, Class, Decision, Field, Reason};
+pub use error_bounds::{ErrorBounds, Quadratic};
+pub use kinematics::{Twist, WheelSpeeds};
+pub use model::{AnyModel, LinearGraphModel, ModelKind, MotionModel, RateLimitedModel};
+pub use monitor::{Assessment, MeasuredState, Monitor, SetupError};
+pub use platform::{
+    DriveTrain, Geometry, InvalidParam, Kinematics, Limits, MassProperties, Platform,
+};
+pub use rollover::{IndexForm, RolloverIndex, Side};
+pub use settings::{Mode, Settings};
+pub use terrain::{Attitude, AttitudeError};

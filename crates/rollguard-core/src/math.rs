@@ -1,0 +1,166 @@
+//! Scalar helpers and closed intervals used by the reachability check.
+//!
+//! All trigonometry goes through `libm`, so results are identical with and
+//! without `std` and on every target (the simulator's determinism goldens rely
+//! on that).
+
+use core::f64::consts::{FRAC_PI_2, TAU};
+
+/// Standard gravity, m/s² (CGPM 1901, the value ROS and Gazebo use).
+pub const G_MPS2: f64 = 9.80665;
+
+pub(crate) fn sin(x: f64) -> f64 {
+    libm::sin(x)
+}
+pub(crate) fn cos(x: f64) -> f64 {
+    libm::cos(x)
+}
+pub(crate) fn sqrt(x: f64) -> f64 {
+    libm::sqrt(x)
+}
+pub(crate) fn atan2(y: f64, x: f64) -> f64 {
+    libm::atan2(y, x)
+}
+pub(crate) fn acos(x: f64) -> f64 {
+    libm::acos(x)
+}
+pub(crate) fn ceil(x: f64) -> f64 {
+    libm::ceil(x)
+}
+
+/// Moves `from` toward `to` by at most `max_step` (a rate limiter's one step).
+pub(crate) fn approach(from: f64, to: f64, max_step: f64) -> f64 {
+    let d = to - from;
+    if d > max_step {
+        from + max_step
+    } else if d < -max_step {
+        from - max_step
+    } else {
+        to
+    }
+}
+
+/// A closed interval `[lo, hi]` with `lo <= hi`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Interval {
+    /// Lower end.
+    pub lo: f64,
+    /// Upper end.
+    pub hi: f64,
+}
+
+impl Interval {
+    /// The interval holding the single value `x`.
+    pub const fn point(x: f64) -> Self {
+        Self { lo: x, hi: x }
+    }
+
+    /// `[x - e, x + e]` for a non-negative `e`.
+    pub fn around(x: f64, e: f64) -> Self {
+        Self {
+            lo: x - e,
+            hi: x + e,
+        }
+    }
+
+    /// The smallest interval holding both.
+    pub fn hull(self, other: Self) -> Self {
+        Self {
+            lo: self.lo.min(other.lo),
+            hi: self.hi.max(other.hi),
+        }
+    }
+
+    /// Largest magnitude of any member.
+    pub fn max_abs(self) -> f64 {
+        self.lo.abs().max(self.hi.abs())
+    }
+
+    /// Bounds of `{x * y : x in self, y in other}` (the extremes sit at corners).
+    pub fn product(self, other: Self) -> Self {
+        let a = self.lo * other.lo;
+        let b = self.lo * other.hi;
+        let c = self.hi * other.lo;
+        let d = self.hi * other.hi;
+        Self {
+            lo: a.min(b).min(c).min(d),
+            hi: a.max(b).max(c).max(d),
+        }
+    }
+
+    /// Adds `rate_lo * dt` to the lower end and `rate_hi * dt` to the upper
+    /// end: the set of integrals of any rate in `rate` over `dt` seconds.
+    pub fn integrate(self, rate: Self, dt_s: f64) -> Self {
+        Self {
+            lo: self.lo + rate.lo * dt_s,
+            hi: self.hi + rate.hi * dt_s,
+        }
+    }
+
+    /// Bounds of `sin(x)` over the interval (exact: `±1` where a crest or a
+    /// trough lies inside, else the ends).
+    pub fn sin_range(self) -> Self {
+        if self.hi - self.lo >= TAU {
+            return Self { lo: -1.0, hi: 1.0 };
+        }
+        let (s_lo, s_hi) = (sin(self.lo), sin(self.hi));
+        let crest = FRAC_PI_2 + TAU * ceil((self.lo - FRAC_PI_2) / TAU);
+        let trough = -FRAC_PI_2 + TAU * ceil((self.lo + FRAC_PI_2) / TAU);
+        Self {
+            lo: if trough <= self.hi {
+                -1.0
+            } else {
+                s_lo.min(s_hi)
+            },
+            hi: if crest <= self.hi {
+                1.0
+            } else {
+                s_lo.max(s_hi)
+            },
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use core::f64::consts::PI;
+
+    #[test]
+    fn sin_range_finds_crest_and_trough_inside() {
+        let r = Interval { lo: 0.0, hi: PI }.sin_range();
+        assert_eq!(r.hi, 1.0);
+        assert!(r.lo.abs() < 1e-15);
+        let r = Interval { lo: 3.0, hi: 5.0 }.sin_range();
+        assert_eq!(r.lo, -1.0);
+        assert!((r.hi - sin(3.0)).abs() < 1e-15);
+        // A crest one full turn away is found too.
+        let r = Interval {
+            lo: 2.0 * TAU + 1.0,
+            hi: 2.0 * TAU + 2.0,
+        }
+        .sin_range();
+        assert_eq!(r.hi, 1.0);
+        let r = Interval { lo: -0.3, hi: 0.2 }.sin_range();
+        assert!((r.lo - sin(-0.3)).abs() < 1e-15 && (r.hi - sin(0.2)).abs() < 1e-15);
+        let r = Interval {
+            lo: -10.0,
+            hi: 10.0,
+        }
+        .sin_range();
+        assert_eq!((r.lo, r.hi), (-1.0, 1.0));
+    }
+
+    #[test]
+    fn product_takes_the_extreme_corners() {
+        let p = Interval { lo: -1.0, hi: 2.0 }.product(Interval { lo: -3.0, hi: 0.5 });
+        assert_eq!((p.lo, p.hi), (-6.0, 3.0));
+    }
+
+    #[test]
+    fn approach_never_overshoots() {
+        assert_eq!(approach(0.0, 1.0, 0.3), 0.3);
+        assert_eq!(approach(0.0, -1.0, 0.3), -0.3);
+        assert_eq!(approach(0.9, 1.0, 0.3), 1.0);
+    }
+}

@@ -1,0 +1,232 @@
+//! The reachability check: a tube of (speed, turn rate, heading) intervals
+//! over phase 1 (executing a command for Δt + τ) and phase 2 (braking at the
+//! guaranteed rates until stopped), with the worst rollover index over it.
+//!
+//! Soundness argument, segment by segment: within a segment the speed and
+//! turn rate lie in the hull of the two end boxes (phase 1: each component is
+//! a monotone ramp between samples under the rate-limited controller, and the
+//! error bounds widen every sample; phase 2: each component shrinks
+//! monotonically toward zero). The heading advances by at least ω_lo·dt and
+//! at most ω_hi·dt. The load toward each side is then bounded by the extreme
+//! corner of v·ω plus g·sin α times the extreme of sin δ over the heading
+//! interval. After the stop the static condition is checked over the final
+//! heading interval.
+
+use crate::math::{Interval, G_MPS2};
+use crate::rollover::{RolloverIndex, Side};
+
+/// Segments of the braking phase.
+const BRAKE_SEGMENTS: usize = 12;
+
+/// Where the check runs: slope, heading, limits, braking capability.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Scene {
+    pub index: RolloverIndex,
+    pub cos_slope: f64,
+    /// g·sin α, m/s² (≥ 0).
+    pub lateral_gravity_mps2: f64,
+    /// Heading relative to the fall line now, rad.
+    pub heading_rad: f64,
+    /// Guaranteed deceleration on this slope, m/s² (≤ 0: no stop guaranteed).
+    pub brake_decel_mps2: f64,
+    /// Guaranteed yaw deceleration, rad/s².
+    pub yaw_brake_decel_radps2: f64,
+    /// Limit on the index.
+    pub rho_max: f64,
+}
+
+impl Scene {
+    /// The index of one exact state (t = 0).
+    pub fn index_now(&self, v_mps: f64, w_radps: f64) -> (f64, Side) {
+        let lat = self.lateral_gravity_mps2 * crate::math::sin(self.heading_rad);
+        self.index.at(v_mps, w_radps, lat, self.cos_slope).peak()
+    }
+}
+
+/// What one tube evaluation found.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct TubeResult {
+    /// Worst index over the tube.
+    pub peak: f64,
+    /// Its side.
+    pub side: Side,
+    /// Time of the first segment whose bound reaches the limit, s.
+    pub first_exceed_s: Option<f64>,
+    /// False when the slope's friction cannot guarantee a stop.
+    pub stoppable: bool,
+}
+
+impl TubeResult {
+    pub fn ok(&self, rho_max: f64) -> bool {
+        self.stoppable && self.peak <= rho_max
+    }
+}
+
+/// Walks a tube segment by segment.
+pub(crate) struct Tube<'a> {
+    scene: &'a Scene,
+    t_s: f64,
+    heading: Interval,
+    v: Interval,
+    w: Interval,
+    result: TubeResult,
+}
+
+impl<'a> Tube<'a> {
+    /// Starts at the box (v, ω) at t = 0 with the scene's heading.
+    pub fn start(scene: &'a Scene, v: Interval, w: Interval) -> Self {
+        let mut tube = Self {
+            scene,
+            t_s: 0.0,
+            heading: Interval::point(scene.heading_rad),
+            v,
+            w,
+            result: TubeResult {
+                peak: f64::NEG_INFINITY,
+                side: Side::Right,
+                first_exceed_s: None,
+                stoppable: true,
+            },
+        };
+        tube.evaluate(v, w, tube.heading, 0.0);
+        tube
+    }
+
+    fn evaluate(&mut self, v: Interval, w: Interval, heading: Interval, t_s: f64) {
+        let vw = v.product(w);
+        let s = heading.sin_range();
+        let g = self.scene.lateral_gravity_mps2;
+        let idx =
+            self.scene
+                .index
+                .from_loads(vw.hi + g * s.hi, -vw.lo - g * s.lo, self.scene.cos_slope);
+        let (peak, side) = idx.peak();
+        if peak > self.result.peak {
+            self.result.peak = peak;
+            self.result.side = side;
+        }
+        if peak > self.scene.rho_max && self.result.first_exceed_s.is_none() {
+            self.result.first_exceed_s = Some(t_s);
+        }
+    }
+
+    /// Advances `dt_s` to the box (v, ω).
+    pub fn advance(&mut self, v: Interval, w: Interval, dt_s: f64) {
+        let v_seg = self.v.hull(v);
+        let w_seg = self.w.hull(w);
+        let next_heading = self.heading.integrate(w_seg, dt_s);
+        let seg_heading = self.heading.hull(next_heading);
+        let t0 = self.t_s;
+        self.evaluate(v_seg, w_seg, seg_heading, t0);
+        self.t_s += dt_s;
+        self.heading = next_heading;
+        self.v = v;
+        self.w = w;
+    }
+
+    /// Phase 2 and the static check after the stop.
+    pub fn brake_and_finish(mut self) -> TubeResult {
+        let a = self.scene.brake_decel_mps2;
+        let alpha = self.scene.yaw_brake_decel_radps2;
+        if !(a > 1e-6) {
+            // Cannot guarantee a stop: still report the worst static index.
+            self.result.stoppable = false;
+            return self.result;
+        }
+        let t_stop = (self.v.max_abs() / a).max(self.w.max_abs() / alpha);
+        if t_stop > 0.0 {
+            let dt = t_stop / BRAKE_SEGMENTS as f64;
+            let (v0, w0) = (self.v, self.w);
+            for k in 1..=BRAKE_SEGMENTS {
+                let t = dt * k as f64;
+                self.advance(shrink(v0, a * t), shrink(w0, alpha * t), dt);
+            }
+        }
+        let zero = Interval::point(0.0);
+        let (h, t) = (self.heading, self.t_s);
+        self.evaluate(zero, zero, h, t);
+        self.result
+    }
+}
+
+/// Every member moved toward zero by `by` (not past it).
+fn shrink(i: Interval, by: f64) -> Interval {
+    let f = |x: f64| {
+        if x > 0.0 {
+            (x - by).max(0.0)
+        } else {
+            (x + by).min(0.0)
+        }
+    };
+    Interval {
+        lo: f(i.lo),
+        hi: f(i.hi),
+    }
+}
+
+/// Guaranteed braking deceleration on a slope: the platform's own figure,
+/// capped by what friction allows facing straight downhill.
+pub(crate) fn brake_decel_on_slope(
+    platform_decel_mps2: f64,
+    friction: f64,
+    sin_a: f64,
+    cos_a: f64,
+) -> f64 {
+    platform_decel_mps2.min(G_MPS2 * (friction * cos_a - sin_a))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::presets::husky;
+    use crate::rollover::IndexForm;
+
+    fn scene(slope_deg: f64, heading_deg: f64) -> Scene {
+        let p = husky();
+        let a = slope_deg.to_radians();
+        Scene {
+            index: RolloverIndex::new(&p, IndexForm::PerSide),
+            cos_slope: libm::cos(a),
+            lateral_gravity_mps2: G_MPS2 * libm::sin(a),
+            heading_rad: heading_deg.to_radians(),
+            brake_decel_mps2: brake_decel_on_slope(1.5, 1.0, libm::sin(a), libm::cos(a)),
+            yaw_brake_decel_radps2: 3.0,
+            rho_max: 0.8,
+        }
+    }
+
+    #[test]
+    fn standing_still_on_flat_ground_is_zero() {
+        let s = scene(0.0, 0.0);
+        let r = Tube::start(&s, Interval::point(0.0), Interval::point(0.0)).brake_and_finish();
+        assert_eq!(r.peak, 0.0);
+        assert!(r.ok(0.8));
+    }
+
+    #[test]
+    fn braking_sweeps_the_heading_through_the_worst_side() {
+        // Facing downhill on 40°, turning left at 2 rad/s from 0.1 m/s: the
+        // yaw decays at 3 rad/s² so the heading sweeps 2²/(2·3) = 0.667 rad
+        // = 38°; not yet across the fall line's normal. The static index at
+        // δ = 38° on the right side: tan40·sin38/(0.27355/0.1888)·... > 0.
+        let s = scene(40.0, 0.0);
+        let r = Tube::start(&s, Interval::point(0.1), Interval::point(2.0)).brake_and_finish();
+        assert!(r.stoppable);
+        // Static bound at the swept heading: 0.1888·g·sin40·sin(0.667)/(0.27355·g·cos40).
+        let stat = 0.1888 * libm::tan(40f64.to_radians()) * libm::sin(0.6667) / 0.27355;
+        assert!(r.peak >= stat - 1e-9, "{} < {stat}", r.peak);
+    }
+
+    #[test]
+    fn too_steep_for_friction_cannot_stop() {
+        let s = scene(46.0, 0.0); // tan 46° > μ = 1
+        let r = Tube::start(&s, Interval::point(0.0), Interval::point(0.0)).brake_and_finish();
+        assert!(!r.stoppable && !r.ok(0.8));
+    }
+
+    #[test]
+    fn shrink_stops_at_zero() {
+        let i = shrink(Interval { lo: -0.5, hi: 1.0 }, 0.7);
+        assert_eq!((i.lo, i.hi), (0.0, 0.30000000000000004));
+    }
+}

@@ -1,0 +1,181 @@
+//! Property tests of the monitor's invariants (thousands of random cases).
+
+use proptest::prelude::*;
+use rollguard_core::{
+    presets, Action, Attitude, MeasuredState, Mode, Monitor, Platform, Settings, Twist,
+};
+
+fn platform(jackal: bool) -> Platform {
+    if jackal {
+        presets::jackal()
+    } else {
+        presets::husky()
+    }
+}
+
+fn monitor(p: Platform, mode: Mode) -> Monitor {
+    Monitor::new(
+        p,
+        Settings {
+            mode,
+            ..Settings::default()
+        },
+    )
+    .unwrap()
+}
+
+/// A state and a command within the platform's limits, on slopes up to 50°.
+fn case() -> impl Strategy<Value = (bool, f64, f64, f64, f64, f64, f64)> {
+    (
+        any::<bool>(),
+        0.0..50.0f64,     // slope, deg
+        -180.0..180.0f64, // heading, deg
+        -1.0..1.0f64,     // measured v, fraction of v_max
+        -1.0..1.0f64,     // measured w, fraction of w_max
+        -1.0..1.0f64,     // command v, fraction
+        -1.0..1.0f64,     // command w, fraction
+    )
+}
+
+fn build(
+    jackal: bool,
+    slope: f64,
+    heading: f64,
+    mv: f64,
+    mw: f64,
+    cv: f64,
+    cw: f64,
+) -> (Platform, MeasuredState, Twist) {
+    let p = platform(jackal);
+    let l = p.limits;
+    let state = MeasuredState {
+        twist: Twist::new(mv * l.v_max_mps, mw * l.w_max_radps),
+        attitude: Attitude::new(slope.to_radians(), heading.to_radians()),
+        stamp_s: 0.0,
+    };
+    (p, state, Twist::new(cv * l.v_max_mps, cw * l.w_max_radps))
+}
+
+fn close(a: f64, b: f64) -> bool {
+    (a - b).abs() <= 1e-9 * (1.0 + a.abs().max(b.abs()))
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(3000))]
+
+    /// The safety invariant (DESIGN.md §3): from a recoverable state, every
+    /// output, in every mode that claims soundness, leaves a safe stop. The
+    /// monitor is stepped through a short random sequence so that the
+    /// release hold and the limit release rate are exercised too.
+    #[test]
+    fn every_output_from_a_recoverable_state_keeps_it_recoverable(
+        (jackal, slope, heading, mv, mw, cv, cw) in case(),
+        limit in any::<bool>(),
+        later in proptest::collection::vec((-1.0..1.0f64, -1.0..1.0f64), 0..4),
+    ) {
+        let (p, state, cmd) = build(jackal, slope, heading, mv, mw, cv, cw);
+        let mut m = monitor(p, if limit { Mode::Limit } else { Mode::Brake });
+        let mut t = 0.0;
+        let cmds = core::iter::once(cmd).chain(later.iter().map(|&(v, w)| Twist::new(v * p.limits.v_max_mps, w * p.limits.w_max_radps)));
+        for c in cmds {
+            let s = MeasuredState { stamp_s: t, ..state };
+            let d = m.step(t, &s, c);
+            if m.is_recoverable(&s) {
+                let a = m.assess_command(&s, d.output);
+                prop_assert!(a.ok, "output {:?} of {:?} fails: peak {} ({:?})", d.output, c, a.peak_index, d.reason);
+            }
+            t += 0.02;
+        }
+    }
+
+    /// Mirror symmetry: (ω, δ, CG offset) → (−ω, −δ, −offset) gives the same
+    /// index with the sides swapped, and the same decision.
+    #[test]
+    fn mirror_image_gives_the_same_decision((jackal, slope, heading, mv, mw, cv, cw) in case(), limit in any::<bool>()) {
+        let mode = if limit { Mode::Limit } else { Mode::Brake };
+        let (p, state, cmd) = build(jackal, slope, heading, mv, mw, cv, cw);
+        let mut q = p;
+        q.mass.cg_lateral_offset_m = -p.mass.cg_lateral_offset_m;
+        let mirrored = MeasuredState {
+            twist: Twist::new(state.twist.v_mps, -state.twist.w_radps),
+            attitude: Attitude::new(state.attitude.slope_rad, -state.attitude.heading_from_fall_line_rad),
+            ..state
+        };
+        let a = monitor(p, mode).step(0.0, &state, cmd);
+        let b = monitor(q, mode).step(0.0, &mirrored, Twist::new(cmd.v_mps, -cmd.w_radps));
+        prop_assert!(close(a.peak_index, b.peak_index), "{} vs {}", a.peak_index, b.peak_index);
+        prop_assert!(close(a.index_now, b.index_now));
+        prop_assert_eq!((a.class, a.action), (b.class, b.action));
+        if a.peak_index > 1e-6 {
+            prop_assert_ne!(a.peak_side, b.peak_side);
+        }
+        prop_assert!(close(a.output.v_mps, b.output.v_mps) && close(a.output.w_radps, -b.output.w_radps));
+    }
+
+    /// Reversing with the same v·ω is treated like driving forward. On flat
+    /// ground the whole decision must match; on a slope the index now must
+    /// (the heading sweep legitimately runs the other way).
+    #[test]
+    fn reversing_with_the_same_v_times_w_is_treated_like_forward((jackal, slope, heading, mv, mw, cv, cw) in case(), flat in any::<bool>()) {
+        let slope = if flat { 0.0 } else { slope };
+        let (p, state, cmd) = build(jackal, slope, heading, mv, mw, cv, cw);
+        let rev = MeasuredState { twist: state.twist.scaled(-1.0), ..state };
+        let a = monitor(p, Mode::Brake).step(0.0, &state, cmd);
+        let b = monitor(p, Mode::Brake).step(0.0, &rev, cmd.scaled(-1.0));
+        prop_assert!(close(a.index_now, b.index_now));
+        if flat {
+            prop_assert!(close(a.peak_index, b.peak_index), "{} vs {}", a.peak_index, b.peak_index);
+            prop_assert_eq!((a.class, a.action), (b.class, b.action));
+        }
+    }
+
+    /// `limit` never raises |v| or |ω|, never flips a sign, and never outputs
+    /// a command that `brake` mode's check would reject.
+    #[test]
+    fn limit_only_shrinks_and_only_outputs_what_brake_accepts((jackal, slope, heading, mv, mw, cv, cw) in case()) {
+        let (p, state, cmd) = build(jackal, slope, heading, mv, mw, cv, cw);
+        let mut lim = monitor(p, Mode::Limit);
+        let d = lim.step(0.0, &state, cmd);
+        prop_assert!(d.output.v_mps.abs() <= cmd.v_mps.abs() + 1e-12);
+        prop_assert!(d.output.w_radps.abs() <= cmd.w_radps.abs() + 1e-12);
+        prop_assert!(d.output.v_mps * cmd.v_mps >= 0.0 && d.output.w_radps * cmd.w_radps >= 0.0);
+        let brake = monitor(p, Mode::Brake);
+        if brake.is_recoverable(&state) {
+            prop_assert!(brake.assess_command(&state, d.output).ok);
+        }
+        if d.action == Action::Pass {
+            // Anything limit passes unchanged, brake passes too (no hold yet).
+            let b = monitor(p, Mode::Brake).step(0.0, &state, cmd);
+            prop_assert_eq!(b.action, Action::Pass);
+        }
+    }
+
+    /// Flat ground at the platform's own limits never intervenes.
+    #[test]
+    fn flat_ground_within_limits_never_intervenes((jackal, _s, heading, mv, mw, cv, cw) in case(), limit in any::<bool>()) {
+        let (p, state, cmd) = build(jackal, 0.0, heading, mv, mw, cv, cw);
+        let d = monitor(p, if limit { Mode::Limit } else { Mode::Brake }).step(0.0, &state, cmd);
+        prop_assert_eq!(d.action, Action::Pass, "{:?}", d);
+    }
+
+    /// No input, however wild, panics; non-finite inputs brake.
+    #[test]
+    fn arbitrary_inputs_never_panic(
+        now in prop::num::f64::ANY, stamp in prop::num::f64::ANY,
+        v in prop::num::f64::ANY, w in prop::num::f64::ANY,
+        slope in prop::num::f64::ANY, heading in prop::num::f64::ANY,
+        cv in prop::num::f64::ANY, cw in prop::num::f64::ANY,
+        mode in 0u8..3,
+    ) {
+        let mode = [Mode::Brake, Mode::Limit, Mode::Paper][mode as usize];
+        let mut m = Monitor::new(presets::husky(), Settings { mode, ..Settings::default() }).unwrap();
+        let s = MeasuredState { twist: Twist::new(v, w), attitude: Attitude::new(slope, heading), stamp_s: stamp };
+        let d = m.step(now, &s, Twist::new(cv, cw));
+        let all_finite = [now, stamp, v, w, slope, heading, cv, cw].iter().all(|x| x.is_finite());
+        if !all_finite {
+            prop_assert_eq!(d.action, Action::Brake);
+            prop_assert_eq!(d.output, Twist::ZERO);
+        }
+        prop_assert!(d.output.is_finite());
+    }
+}

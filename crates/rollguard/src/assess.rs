@@ -1,0 +1,171 @@
+//! `rollguard assess`: one monitor decision for a vehicle on a plane.
+
+use std::ffi::OsString;
+
+use anyhow::Result;
+use rollguard_core::{Attitude, MeasuredState, Monitor, Twist};
+use serde_json::json;
+
+use crate::args::{self, Opt};
+use crate::output::{decision_json, num};
+use crate::settings_args::SettingsArgs;
+use crate::UsageError;
+
+const HELP: &str = "\
+rollguard assess — evaluate one monitor decision on a plane
+
+USAGE:
+    rollguard assess --slope-deg A --heading-deg D --v V --w W [OPTIONS]
+
+REQUIRED:
+    --slope-deg A      slope inclination, degrees, in [0, 90]
+    --heading-deg D    heading relative to the fall line, degrees
+                       (0 = facing downhill, +90 = downhill side on the right)
+    --v V              measured forward speed, m/s (REP-103)
+    --w W              measured turn rate, rad/s, counter-clockwise positive
+
+OPTIONS:
+    --cmd-v V2         proposed speed, m/s (default: --v)
+    --cmd-w W2         proposed turn rate, rad/s (default: --w)
+    --platform P       built-in name (husky, jackal) or a platform file path [default: husky]
+    --mode M           brake | limit | paper [default: brake, or the --config file's]
+    --period-s P       decision period, s [default: 0.02; paper 1.0]
+    --config FILE      monitor settings file (see config/monitor.example.toml)
+    --json             print one JSON object instead of text
+    -h, --help         print this help
+
+Exit 0 whatever the verdict; 2 on bad arguments or a bad platform/config file.
+";
+
+#[derive(Debug)]
+struct Args {
+    platform: String,
+    slope_deg: f64,
+    heading_deg: f64,
+    v: f64,
+    w: f64,
+    cmd_v: Option<f64>,
+    cmd_w: Option<f64>,
+    settings: SettingsArgs,
+    json: bool,
+}
+
+fn parse(args: Vec<OsString>) -> Result<Option<Args>> {
+    let mut p = lexopt::Parser::from_args(args);
+    let (mut slope, mut heading, mut v, mut w) = (None, None, None, None);
+    let mut out = Args {
+        platform: "husky".into(),
+        slope_deg: 0.0,
+        heading_deg: 0.0,
+        v: 0.0,
+        w: 0.0,
+        cmd_v: None,
+        cmd_w: None,
+        settings: SettingsArgs::default(),
+        json: false,
+    };
+    while let Some(opt) = args::next(&mut p)? {
+        if out.settings.parse(&opt, &mut p)? {
+            continue;
+        }
+        let name = match &opt {
+            Opt::Long(s) => s.as_str(),
+            Opt::Short('h') => "help",
+            _ => return Err(opt.unexpected()),
+        };
+        match name {
+            "slope-deg" => slope = Some(args::number(&mut p, name)?),
+            "heading-deg" => heading = Some(args::number(&mut p, name)?),
+            "v" => v = Some(args::number(&mut p, name)?),
+            "w" => w = Some(args::number(&mut p, name)?),
+            "cmd-v" => out.cmd_v = Some(args::number(&mut p, name)?),
+            "cmd-w" => out.cmd_w = Some(args::number(&mut p, name)?),
+            "platform" => out.platform = args::string(&mut p, name)?,
+            "json" => out.json = true,
+            "help" => {
+                print!("{HELP}");
+                return Ok(None);
+            }
+            _ => return Err(opt.unexpected()),
+        }
+    }
+    let need = |x: Option<f64>, name: &str| {
+        x.ok_or_else(|| UsageError(format!("missing required option {name}\n\n{HELP}")))
+    };
+    out.slope_deg = need(slope, "--slope-deg")?;
+    out.heading_deg = need(heading, "--heading-deg")?;
+    out.v = need(v, "--v")?;
+    out.w = need(w, "--w")?;
+    Ok(Some(out))
+}
+
+/// Runs the subcommand.
+pub fn run(args: Vec<OsString>) -> Result<()> {
+    let Some(a) = parse(args)? else { return Ok(()) };
+    let loaded = rollguard_config::load_platform(&a.platform)?;
+    let settings = a.settings.resolve()?;
+    let mut monitor =
+        Monitor::new(loaded.platform, settings).map_err(|e| UsageError(e.to_string()))?;
+    let state = MeasuredState {
+        twist: Twist::new(a.v, a.w),
+        attitude: Attitude::new(a.slope_deg.to_radians(), a.heading_deg.to_radians()),
+        stamp_s: 0.0,
+    };
+    let proposed = Twist::new(a.cmd_v.unwrap_or(a.v), a.cmd_w.unwrap_or(a.w));
+    let d = monitor.step(0.0, &state, proposed);
+    let s = monitor.settings();
+    if a.json {
+        let mut obj = decision_json(&d);
+        obj["platform"] = json!(loaded.name);
+        obj["mode"] = json!(s.mode.as_str());
+        obj["period_s"] = num(s.period_s);
+        obj["rho_max"] = num(s.rho_max);
+        obj["input"] = json!({
+            "slope_deg": num(a.slope_deg), "heading_deg": num(a.heading_deg),
+            "v": num(a.v), "w": num(a.w), "cmd_v": num(proposed.v_mps), "cmd_w": num(proposed.w_radps),
+        });
+        println!("{obj}");
+        return Ok(());
+    }
+    let limit = if s.mode == rollguard_core::Mode::Paper {
+        1.0
+    } else {
+        s.rho_max
+    };
+    println!(
+        "rollguard assess: {} ({}), mode {}, period {} s",
+        loaded.name,
+        loaded.source,
+        s.mode.as_str(),
+        s.period_s
+    );
+    println!(
+        "  state     slope {}°, heading {}° from the fall line, v {} m/s, w {} rad/s",
+        a.slope_deg, a.heading_deg, a.v, a.w
+    );
+    println!(
+        "  proposed  v {} m/s, w {} rad/s",
+        proposed.v_mps, proposed.w_radps
+    );
+    println!("  class     {}", d.class.as_str());
+    println!(
+        "  action    {} -> output v {:.3} m/s, w {:.3} rad/s (kept {:.3})",
+        d.action.as_str(),
+        d.output.v_mps,
+        d.output.w_radps,
+        d.limit_scale
+    );
+    println!(
+        "  index     now {:.3} ({}), peak {:.3} ({}) over the horizon, limit {limit}, margin {:.3}",
+        d.index_now,
+        d.index_now_side.as_str(),
+        d.peak_index,
+        d.peak_side.as_str(),
+        d.margin
+    );
+    if let Some(t) = d.time_to_limit_s {
+        println!("  limit     reached {t:.3} s into the horizon");
+    }
+    println!("  reason    {}", d.reason);
+    Ok(())
+}

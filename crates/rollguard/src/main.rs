@@ -1,0 +1,72 @@
+//! `rollguard`: the command-line front end. Thin: argument parsing and
+//! output; all logic lives in the library crates.
+//!
+//! Exit codes: 0 success (whatever the monitor's verdict), 1 runtime
+//! failure, 2 bad arguments or a bad configuration / platform file.
+
+mod args;
+mod assess;
+mod output;
+mod settings_args;
+
+use std::process::ExitCode;
+
+const USAGE: &str = "\
+rollguard — runtime rollover monitor for skid-steer ground robots
+
+USAGE:
+    rollguard <COMMAND> [OPTIONS]
+
+COMMANDS:
+    assess    Evaluate one monitor decision on a plane (see `rollguard assess --help`)
+    help      Print this message
+
+EXIT CODES:
+    0  success (whatever the verdict)
+    1  runtime failure
+    2  bad arguments, bad platform or configuration file
+";
+
+/// An error that maps to exit code 2 (the user's input), as opposed to a
+/// runtime failure (exit code 1).
+#[derive(Debug)]
+pub struct UsageError(pub String);
+
+impl std::fmt::Display for UsageError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for UsageError {}
+
+fn main() -> ExitCode {
+    let mut args = std::env::args_os().skip(1);
+    let Some(command) = args.next() else {
+        eprint!("{USAGE}");
+        return ExitCode::from(2);
+    };
+    let rest: Vec<_> = args.collect();
+    let result = match command.to_str() {
+        Some("assess") => assess::run(rest),
+        Some("help" | "--help" | "-h") => {
+            print!("{USAGE}");
+            Ok(())
+        }
+        Some("--version" | "-V") => {
+            println!("rollguard {}", env!("CARGO_PKG_VERSION"));
+            Ok(())
+        }
+        _ => Err(UsageError(format!("unknown command {command:?}\n\n{USAGE}")).into()),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            let usage = e.downcast_ref::<UsageError>().is_some()
+                || e.downcast_ref::<rollguard_config::ConfigError>().is_some()
+                || e.downcast_ref::<lexopt::Error>().is_some();
+            eprintln!("rollguard: error: {e:#}");
+            ExitCode::from(if usage { 2 } else { 1 })
+        }
+    }
+}
