@@ -14,6 +14,7 @@
 //! ```
 
 #![warn(missing_docs)]
+#![deny(clippy::unwrap_used, clippy::expect_used)]
 
 mod monitor_file;
 mod platform_file;
@@ -88,8 +89,8 @@ fn builtin_names() -> String {
 
 /// Loads a platform by built-in name (`husky`, `jackal`) or by path.
 pub fn load_platform(name_or_path: &str) -> Result<LoadedPlatform, ConfigError> {
-    if let Some((_, text)) = BUILTIN_PLATFORMS.iter().find(|(n, _)| *n == name_or_path) {
-        return parse_platform(name_or_path, text);
+    if let Some((name, text)) = BUILTIN_PLATFORMS.iter().find(|(n, _)| *n == name_or_path) {
+        return parse_platform(&format!("built-in {name} (platforms/{name}.toml)"), text);
     }
     let path = Path::new(name_or_path);
     if !path.exists() {

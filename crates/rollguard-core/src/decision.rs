@@ -1,6 +1,7 @@
 //! What the monitor decided on one tick, and why.
 
 use crate::kinematics::Twist;
+use crate::paper::PaperValues;
 use crate::rollover::Side;
 
 /// The safety class of the current state (DESIGN.md §3, the paper's
@@ -10,9 +11,11 @@ pub enum Class {
     /// Every command the platform could be executing next period leads to a
     /// state from which braking keeps the index under the limit.
     Safeable,
-    /// Braking now is still safe, but not every command is.
+    /// Some available manoeuvre (the proposed command, or braking now)
+    /// still leaves a safe stop, but not every command does.
     Critical,
-    /// Braking now is not guaranteed to keep the index under the limit.
+    /// Neither the proposed command nor braking now is guaranteed to keep
+    /// the index under the limit.
     Unsafe,
     /// No assessment was possible (invalid or stale input).
     Unknown,
@@ -214,6 +217,8 @@ pub struct Decision {
     pub time_to_limit_s: Option<f64>,
     /// Why.
     pub reason: Reason,
+    /// Paper mode only: every intermediate value of Eq. 7–11.
+    pub paper: Option<PaperValues>,
 }
 
 impl Decision {
@@ -232,6 +237,7 @@ impl Decision {
             margin: f64::NAN,
             time_to_limit_s: None,
             reason,
+            paper: None,
         }
     }
 

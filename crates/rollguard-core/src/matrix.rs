@@ -110,6 +110,8 @@ impl<const N: usize> Matrix<N, N> {
 
     /// Solves `self * X = rhs` by Gaussian elimination with partial pivoting.
     /// `None` when the matrix is singular to working precision.
+    // Index loops read like the textbook algorithm they implement.
+    #[allow(clippy::needless_range_loop)]
     pub fn solve<const K: usize>(&self, rhs: &Matrix<N, K>) -> Option<Matrix<N, K>> {
         let mut a = self.0;
         let mut b = rhs.0;
@@ -121,7 +123,8 @@ impl<const N: usize> Matrix<N, N> {
                     pivot = row;
                 }
             }
-            if !(a[pivot][col].abs() > scale * 1e-14) {
+            let p = a[pivot][col].abs();
+            if p.is_nan() || p <= scale * 1e-14 {
                 return None;
             }
             a.swap(col, pivot);

@@ -349,15 +349,19 @@ impl<M: MotionModel> Monitor<M> {
         let cand = self.command_tube(scene, state.twist, cmd);
         let cand_ok = cand.ok(rho_max);
         // Safeable needs the envelope; the candidate check guards against a
-        // model that leaves the envelope (then the state is treated as critical).
+        // model that leaves the envelope (then the state is treated as
+        // critical). A state is recoverable when some available manoeuvre
+        // leaves a safe stop: the proposed command itself, or braking now;
+        // the brake tube is only needed when the command fails.
         let env_ok = cand_ok && self.envelope_tube(scene, state.twist).ok(rho_max);
-        let brake = if env_ok {
+        let brake = if cand_ok {
             None
         } else {
             Some(self.command_tube(scene, state.twist, Twist::ZERO))
         };
         let class = match brake {
-            None => Class::Safeable,
+            None if env_ok => Class::Safeable,
+            None => Class::Critical,
             Some(b) if b.ok(rho_max) => Class::Critical,
             Some(_) => Class::Unsafe,
         };
@@ -386,7 +390,8 @@ impl<M: MotionModel> Monitor<M> {
                 },
                 b,
             ),
-            (_, None) => (0.0, Reason::Unrecoverable, cand), // unreachable: Unsafe implies a brake tube
+            // Unreachable (Unsafe always has a brake tube); braking is the safe answer.
+            (_, None) => (0.0, Reason::Unrecoverable, cand),
         };
         if scale < 1.0 {
             self.memory.last_intervention_s = Some(now_s);
@@ -445,6 +450,7 @@ impl<M: MotionModel> Monitor<M> {
             margin: rho_max - cand.peak,
             time_to_limit_s: cand.first_exceed_s,
             reason,
+            paper: None,
         }
     }
 
@@ -497,7 +503,7 @@ impl<M: MotionModel> Monitor<M> {
         let (index_now, index_now_side) = scene.index_now(state.twist.v_mps, state.twist.w_radps);
         let (class, reason) = if p.ltr_predicted.abs() >= 1.0 {
             (Class::Unsafe, Reason::PaperUnsafe)
-        } else if p.ltr_critical.abs() >= 1.0 || p.command_in_critical_set {
+        } else if p.ltr_critical.abs() >= 1.0 {
             (Class::Critical, Reason::PaperCritical)
         } else {
             (Class::Safeable, Reason::PaperSafeable)
@@ -525,6 +531,7 @@ impl<M: MotionModel> Monitor<M> {
             margin: 1.0 - p.ltr_predicted.abs(),
             time_to_limit_s: None,
             reason,
+            paper: Some(p),
         };
         self.memory.paper_last = Some((now_s, d));
         d

@@ -10,11 +10,18 @@
 //!   commanded values (the paper writes ω + e, not |ω| + e).
 //! - ξ, the "lateral road inclination": sin ξ = sin α·sin δ.
 //! - Unsafe when the predicted |LTR| (Eq. 7 at v_p, w_p) reaches 1.
-//! - Critical when |LTR_crit| (Eq. 8, constants 1 m/s and 2 rad/s) reaches 1,
-//!   or when the proposed command reaches the critical command (v_c, w_c) of
-//!   Eq. 9–10 in both magnitudes. Where Eq. 9 or 10 divides by zero, that
-//!   term is undefined and does not make the command critical (the paper
-//!   says nothing).
+//! - Critical when |LTR_crit| (Eq. 8, constants 1 m/s and 2 rad/s) reaches 1.
+//! - Eq. 9–10's "critical command" (v_c, w_c) is computed and reported in
+//!   every paper decision, but does not change the verdict: it reduces to
+//!   v_c = (v_p − 1)(w_p − 2)/w_p whatever the slope, and every way of using
+//!   that point as a threshold brakes straight driving at 1 m/s on flat
+//!   ground (v_p − 1 ≈ 0 puts v_c at ≈ 0), which the paper's results rule
+//!   out. Where Eq. 9 or 10 divides by zero it is reported as undefined.
+//!
+//! A finding worth knowing: with Eq. 7's ÷g, the check as written would not
+//! have braked the paper's own experiment (Husky, 40°, (1 m/s, 2 rad/s):
+//! |LTR| ≈ 0.58, |LTR_crit| ≈ 0.43), so the published implementation must
+//! differ from its text; the campaigns show what the text does.
 //! - Critical or unsafe: the output is (0, 0), non-locking; the decision is
 //!   made once per period (1 s in the paper) and held in between.
 
@@ -52,8 +59,6 @@ pub struct PaperValues {
     pub v_critical_mps: Option<f64>,
     /// Eq. 10 (None where v_p = 0).
     pub w_critical_radps: Option<f64>,
-    /// The proposed command reaches (v_c, w_c) in both magnitudes.
-    pub command_in_critical_set: bool,
 }
 
 impl PaperCheck {
@@ -86,10 +91,6 @@ impl PaperCheck {
         let w_c = (v_p != 0.0)
             .then(|| numerator / v_p)
             .filter(|x| x.is_finite());
-        let command_in_critical_set = match (v_c, w_c) {
-            (Some(vc), Some(wc)) => cmd.v_mps.abs() >= vc.abs() && cmd.w_radps.abs() >= wc.abs(),
-            _ => false,
-        };
         PaperValues {
             v_p_mps: v_p,
             w_p_radps: w_p,
@@ -97,7 +98,6 @@ impl PaperCheck {
             ltr_critical,
             v_critical_mps: v_c,
             w_critical_radps: w_c,
-            command_in_critical_set,
         }
     }
 }
@@ -118,6 +118,26 @@ mod tests {
             let expect = (0.5 - 1.0) * (1.5 - 2.0) / 1.5;
             assert!((v.v_critical_mps.unwrap() - expect).abs() < 1e-12);
         }
+    }
+
+    #[test]
+    fn the_text_would_not_brake_the_papers_own_experiment() {
+        // Husky on 40°, side-on, at the paper's most aggressive (1, 2), with
+        // Eq. 11: w_p = 2 + 0.3012 + 0.0274 = 2.3286 rad/s; LTR = 0.66153 ·
+        // (2.3286 + 6.3036)/9.80665 = 0.5823; LTR_crit = 0.66153 · 6.3036 /
+        // 9.80665 = 0.4252 (v_p − 1 = 0).
+        let mut p = husky();
+        p.error_bounds = ErrorBounds::PAPER; // no speed bound, as in the paper
+        let c = PaperCheck::new(&p);
+        let sin_xi = libm::sin(40f64.to_radians());
+        let v = c.evaluate(Twist::new(1.0, 2.0), Twist::new(1.0, 2.0), sin_xi);
+        assert!((v.w_p_radps - 2.3286).abs() < 1e-4, "{}", v.w_p_radps);
+        assert!(
+            (v.ltr_predicted - 0.5823).abs() < 1e-4,
+            "{}",
+            v.ltr_predicted
+        );
+        assert!((v.ltr_critical - 0.4252).abs() < 1e-4, "{}", v.ltr_critical);
     }
 
     #[test]

@@ -128,7 +128,7 @@ impl<'a> Tube<'a> {
     pub fn brake_and_finish(mut self) -> TubeResult {
         let a = self.scene.brake_decel_mps2;
         let alpha = self.scene.yaw_brake_decel_radps2;
-        if !(a > 1e-6) {
+        if a.is_nan() || a <= 1e-6 {
             // Cannot guarantee a stop: still report the worst static index.
             self.result.stoppable = false;
             return self.result;

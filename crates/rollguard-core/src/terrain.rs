@@ -65,7 +65,7 @@ impl Attitude {
             return Err(AttitudeError::NonFinite);
         }
         let n = sqrt(up[0] * up[0] + up[1] * up[1] + up[2] * up[2]);
-        if !(n > 1e-9) {
+        if n.is_nan() || n <= 1e-9 {
             return Err(AttitudeError::Degenerate);
         }
         let (ux, uy, uz) = (up[0] / n, up[1] / n, up[2] / n);
@@ -101,7 +101,7 @@ impl Attitude {
             return Err(AttitudeError::NonFinite);
         }
         let n2 = x * x + y * y + z * z + w * w;
-        if !(n2 > 1e-12) {
+        if n2.is_nan() || n2 <= 1e-12 {
             return Err(AttitudeError::Degenerate);
         }
         let s = 2.0 / n2;

@@ -1,6 +1,7 @@
 //! Property tests of the monitor's invariants (thousands of random cases).
 
 use proptest::prelude::*;
+use rollguard_core::ModelKind;
 use rollguard_core::{
     presets, Action, Attitude, MeasuredState, Mode, Monitor, Platform, Settings, Twist,
 };
@@ -71,10 +72,13 @@ proptest! {
     fn every_output_from_a_recoverable_state_keeps_it_recoverable(
         (jackal, slope, heading, mv, mw, cv, cw) in case(),
         limit in any::<bool>(),
+        rate_limited in any::<bool>(),
         later in proptest::collection::vec((-1.0..1.0f64, -1.0..1.0f64), 0..4),
     ) {
         let (p, state, cmd) = build(jackal, slope, heading, mv, mw, cv, cw);
-        let mut m = monitor(p, if limit { Mode::Limit } else { Mode::Brake });
+        let model = if rate_limited { ModelKind::RateLimited } else { ModelKind::LinearGraph };
+        let mode = if limit { Mode::Limit } else { Mode::Brake };
+        let mut m = Monitor::new(p, Settings { mode, model, ..Settings::default() }).unwrap();
         let mut t = 0.0;
         let cmds = core::iter::once(cmd).chain(later.iter().map(|&(v, w)| Twist::new(v * p.limits.v_max_mps, w * p.limits.w_max_radps)));
         for c in cmds {
@@ -85,6 +89,31 @@ proptest! {
                 prop_assert!(a.ok, "output {:?} of {:?} fails: peak {} ({:?})", d.output, c, a.peak_index, d.reason);
             }
             t += 0.02;
+        }
+    }
+
+    /// "Safeable" is a promise about every command, not just the proposed
+    /// one: any other command within the limits must pass the check too.
+    /// (This is what makes passing a safeable state's command unchecked sound.)
+    #[test]
+    fn safeable_means_every_command_passes(
+        (jackal, _s, _h, mv, mw, cv, cw) in case(),
+        // Concentrated where the boundary is: steep slopes, across the fall line.
+        slope in 30.0..46.0f64,
+        heading in prop_oneof![60.0..120.0f64, -120.0..-60.0f64],
+        others in proptest::collection::vec((-1.0..1.0f64, -1.0..1.0f64), 1..4),
+    ) {
+        let (p, state, cmd) = build(jackal, slope, heading, mv, mw, cv, cw);
+        let mut m = monitor(p, Mode::Brake);
+        let d = m.step(0.0, &state, cmd);
+        if d.class == rollguard_core::Class::Safeable {
+            // The corners of the command box are the most aggressive commands.
+            let corners = [(1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0), (0.5, 1.0), (0.5, -1.0)];
+            for (v, w) in others.into_iter().chain(corners) {
+                let c = Twist::new(v * p.limits.v_max_mps, w * p.limits.w_max_radps);
+                let a = m.assess_command(&state, c);
+                prop_assert!(a.ok, "safeable, yet {:?} peaks at {}", c, a.peak_index);
+            }
         }
     }
 

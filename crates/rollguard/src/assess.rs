@@ -166,6 +166,18 @@ pub fn run(args: Vec<OsString>) -> Result<()> {
     if let Some(t) = d.time_to_limit_s {
         println!("  limit     reached {t:.3} s into the horizon");
     }
+    if let Some(p) = d.paper {
+        let opt = |x: Option<f64>| x.map_or("undefined".to_string(), |x| format!("{x:.3}"));
+        println!(
+            "  paper     v_p {:.3} m/s, w_p {:.3} rad/s, LTR {:.3}, LTR_crit {:.3}, critical command ({}, {})",
+            p.v_p_mps,
+            p.w_p_radps,
+            p.ltr_predicted,
+            p.ltr_critical,
+            opt(p.v_critical_mps),
+            opt(p.w_critical_radps)
+        );
+    }
     println!("  reason    {}", d.reason);
     Ok(())
 }

@@ -4,6 +4,8 @@
 //! Exit codes: 0 success (whatever the monitor's verdict), 1 runtime
 //! failure, 2 bad arguments or a bad configuration / platform file.
 
+#![deny(clippy::unwrap_used, clippy::expect_used)]
+
 mod args;
 mod assess;
 mod output;

@@ -38,6 +38,8 @@ pub enum ModelKind {
 }
 
 /// One of the built-in models, chosen at run time.
+// Without an allocator the large variant cannot be boxed; a monitor holds one.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug)]
 pub enum AnyModel {
     /// See [`LinearGraphModel`].

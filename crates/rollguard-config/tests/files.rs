@@ -1,0 +1,149 @@
+//! Platform and monitor files: the shipped ones load, bad ones fail with the
+//! field, the expected range and the value found.
+
+use rollguard_config::{load_platform, load_settings, parse_platform, parse_settings, ConfigError};
+use rollguard_core::{presets, Mode, Settings};
+
+const HUSKY: &str = include_str!("../../../platforms/husky.toml");
+
+/// The Husky file with one line's value replaced.
+fn husky_with(key: &str, value: &str) -> String {
+    let mut done = false;
+    let out: Vec<String> = HUSKY
+        .lines()
+        .map(|l| {
+            if !done && l.trim_start().starts_with(&format!("{key} =")) {
+                done = true;
+                format!("{key} = {value}")
+            } else {
+                l.to_string()
+            }
+        })
+        .collect();
+    assert!(done, "no key {key} in husky.toml");
+    out.join("\n")
+}
+
+fn invalid_message(text: &str) -> String {
+    match parse_platform("test.toml", text) {
+        Err(e @ ConfigError::Invalid { .. }) => e.to_string(),
+        other => panic!("expected an Invalid error, got {other:?}"),
+    }
+}
+
+#[test]
+fn shipped_platforms_load_and_match_the_core_presets() {
+    // presets.rs mirrors these files for no_std users and tests; if this
+    // fails, update crates/rollguard-core/src/presets.rs with the file.
+    assert_eq!(load_platform("husky").unwrap().platform, presets::husky());
+    assert_eq!(load_platform("jackal").unwrap().platform, presets::jackal());
+}
+
+#[test]
+fn platform_loads_from_a_path_too() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../platforms/jackal.toml");
+    let p = load_platform(path).unwrap();
+    assert_eq!(p.name, "jackal");
+    assert!(p.source.ends_with("jackal.toml"));
+}
+
+#[test]
+fn negative_mass_names_field_range_and_value() {
+    let msg = invalid_message(&husky_with("chassis_mass_kg", "-3.0"));
+    assert!(msg.contains("mass.chassis_mass_kg"), "{msg}");
+    assert!(msg.contains("> 0"), "{msg}");
+    assert!(msg.contains("-3"), "{msg}");
+    assert!(msg.contains("test.toml"), "{msg}");
+}
+
+#[test]
+fn non_finite_value_is_rejected() {
+    let msg = invalid_message(&husky_with("cg_height_m", "nan"));
+    assert!(
+        msg.contains("mass.cg_height_m") && msg.contains("NaN"),
+        "{msg}"
+    );
+    let msg = invalid_message(&husky_with("track_m", "inf"));
+    assert!(msg.contains("geometry.track_m"), "{msg}");
+}
+
+#[test]
+fn unordered_limits_are_rejected() {
+    let msg = invalid_message(&husky_with("brake_decel_mps2", "4.0"));
+    assert!(
+        msg.contains("limits.brake_decel_mps2") && msg.contains("accel_max"),
+        "{msg}"
+    );
+}
+
+#[test]
+fn negative_error_bound_is_rejected() {
+    let msg = invalid_message(&husky_with("speed_vs_v", "[0.0, -0.5, 0.1]"));
+    assert!(msg.contains("error_bounds.speed_vs_v"), "{msg}");
+}
+
+#[test]
+fn missing_unknown_and_mistyped_keys_are_parse_errors_naming_the_key() {
+    let missing = HUSKY.replace("wheelbase_m = 0.512", "");
+    let e = parse_platform("t.toml", &missing).unwrap_err().to_string();
+    assert!(e.contains("wheelbase_m"), "{e}");
+    let unknown = HUSKY.replace(
+        "wheelbase_m = 0.512",
+        "wheelbase_m = 0.512\nwheel_base = 0.5",
+    );
+    let e = parse_platform("t.toml", &unknown).unwrap_err().to_string();
+    assert!(e.contains("wheel_base"), "{e}");
+    let e = parse_platform("t.toml", &husky_with("v_max_mps", "\"fast\""))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("v_max_mps") || e.contains("line"), "{e}");
+}
+
+#[test]
+fn unknown_platform_lists_the_builtins() {
+    let e = load_platform("no-such-robot").unwrap_err().to_string();
+    assert!(
+        e.contains("husky") && e.contains("jackal") && e.contains("no-such-robot"),
+        "{e}"
+    );
+}
+
+#[test]
+fn example_monitor_file_documents_exactly_the_defaults() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../config/monitor.example.toml"
+    );
+    assert_eq!(
+        load_settings(std::path::Path::new(path)).unwrap(),
+        Settings::default()
+    );
+}
+
+#[test]
+fn paper_mode_file_takes_the_paper_defaults() {
+    let s = parse_settings("m.toml", "[monitor]\nmode = \"paper\"\n").unwrap();
+    assert_eq!(s, Settings::paper());
+    assert_eq!(parse_settings("m.toml", "").unwrap(), Settings::default());
+}
+
+#[test]
+fn bad_monitor_values_fail_before_anything_runs() {
+    let e = parse_settings("m.toml", "[monitor]\nrho_max = 1.5\n")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("monitor.rho_max") && e.contains("1.5"), "{e}");
+    let e = parse_settings("m.toml", "[monitor]\nmode = \"gentle\"\n")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("gentle"), "{e}");
+    let e = parse_settings(
+        "m.toml",
+        "[monitor]\nperiod_s = 5.0\nprediction_step_s = 0.001\n",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("prediction_step_s"), "{e}");
+    let s = parse_settings("m.toml", "[monitor]\nmode = \"limit\"\n").unwrap();
+    assert_eq!(s.mode, Mode::Limit);
+}

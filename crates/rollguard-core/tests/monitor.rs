@@ -1,0 +1,223 @@
+//! Scenario tests of `Monitor::step`: fail-safe inputs, holds, paper mode.
+
+use rollguard_core::{
+    presets, Action, Attitude, Class, Field, MeasuredState, Mode, Monitor, Reason, Settings, Twist,
+};
+
+fn state(slope_deg: f64, heading_deg: f64, v: f64, w: f64, stamp_s: f64) -> MeasuredState {
+    MeasuredState {
+        twist: Twist::new(v, w),
+        attitude: Attitude::new(slope_deg.to_radians(), heading_deg.to_radians()),
+        stamp_s,
+    }
+}
+
+fn jackal(mode: Mode) -> Monitor {
+    Monitor::new(
+        presets::jackal(),
+        Settings {
+            mode,
+            ..Settings::default()
+        },
+    )
+    .unwrap()
+}
+
+/// The aggressive Jackal case of the crate docs: critical, the command fails.
+fn risky(t: f64) -> (MeasuredState, Twist) {
+    (state(40.0, 90.0, 1.0, 2.5, t), Twist::new(1.0, 3.6))
+}
+
+#[test]
+fn non_finite_command_brakes_with_the_field_named() {
+    let mut m = jackal(Mode::Brake);
+    let d = m.step(
+        0.0,
+        &state(0.0, 0.0, 0.0, 0.0, 0.0),
+        Twist::new(f64::NAN, 0.0),
+    );
+    assert_eq!(
+        (d.class, d.action, d.output),
+        (Class::Unknown, Action::Brake, Twist::ZERO)
+    );
+    assert_eq!(d.reason, Reason::NonFinite(Field::CommandSpeed));
+    assert!(d.reason.to_string().contains("command.v_mps"));
+}
+
+#[test]
+fn command_beyond_the_platform_limit_brakes() {
+    let mut m = jackal(Mode::Limit);
+    let d = m.step(0.0, &state(0.0, 0.0, 0.0, 0.0, 0.0), Twist::new(0.0, -4.5));
+    assert_eq!(d.action, Action::Brake);
+    assert!(matches!(
+        d.reason,
+        Reason::OutOfRange {
+            field: Field::CommandTurnRate,
+            ..
+        }
+    ));
+}
+
+#[test]
+fn stale_state_fails_safe_and_zero_disables_the_check() {
+    let mut m = jackal(Mode::Brake);
+    let d = m.step(1.0, &state(0.0, 0.0, 0.5, 0.0, 0.5), Twist::new(0.5, 0.0));
+    assert!(matches!(d.reason, Reason::StaleState { age_s } if (age_s - 0.5).abs() < 1e-12));
+    assert_eq!(d.action, Action::Brake);
+    let mut m = Monitor::new(
+        presets::jackal(),
+        Settings {
+            max_state_age_s: 0.0,
+            ..Settings::default()
+        },
+    )
+    .unwrap();
+    let d = m.step(1.0, &state(0.0, 0.0, 0.5, 0.0, 0.5), Twist::new(0.5, 0.0));
+    assert_eq!(d.action, Action::Pass);
+}
+
+#[test]
+fn clock_going_backwards_fails_safe_once() {
+    let mut m = jackal(Mode::Brake);
+    let s = state(0.0, 0.0, 0.0, 0.0, 5.0);
+    assert_eq!(m.step(5.0, &s, Twist::ZERO).action, Action::Pass);
+    let back = MeasuredState { stamp_s: 4.0, ..s };
+    assert_eq!(
+        m.step(4.0, &back, Twist::ZERO).reason,
+        Reason::ClockWentBackwards
+    );
+}
+
+#[test]
+fn measured_tilt_beyond_vertical_is_out_of_range() {
+    let mut m = jackal(Mode::Brake);
+    let d = m.step(0.0, &state(95.0, 0.0, 0.0, 0.0, 0.0), Twist::ZERO);
+    assert!(matches!(
+        d.reason,
+        Reason::OutOfRange {
+            field: Field::Slope,
+            ..
+        }
+    ));
+}
+
+#[test]
+fn slope_steeper_than_friction_allows_is_unsafe() {
+    // tan 46° > μ = 1: braking cannot be guaranteed to stop.
+    let mut m = jackal(Mode::Brake);
+    let d = m.step(0.0, &state(46.0, 0.0, 0.3, 0.0, 0.0), Twist::new(0.3, 0.0));
+    assert_eq!(
+        (d.class, d.action, d.reason),
+        (Class::Unsafe, Action::Brake, Reason::CannotStopOnSlope)
+    );
+    // With a grippier terrain guarantee it is fine.
+    let mut m = Monitor::new(
+        presets::jackal(),
+        Settings {
+            terrain_friction: 1.5,
+            ..Settings::default()
+        },
+    )
+    .unwrap();
+    assert_eq!(
+        m.step(0.0, &state(46.0, 0.0, 0.3, 0.0, 0.0), Twist::new(0.3, 0.0))
+            .action,
+        Action::Pass
+    );
+}
+
+#[test]
+fn brake_release_is_held_so_interventions_do_not_flap() {
+    let mut m = jackal(Mode::Brake);
+    let (s, cmd) = risky(0.0);
+    let d = m.step(0.0, &s, cmd);
+    assert_eq!(
+        (d.action, d.reason),
+        (Action::Brake, Reason::CommandUnrecoverable)
+    );
+    // A harmless command right after: still braking (hold 0.3 s) ...
+    let calm = state(0.0, 0.0, 0.0, 0.0, 0.1);
+    let d = m.step(0.1, &calm, Twist::new(0.2, 0.0));
+    assert_eq!((d.action, d.reason), (Action::Brake, Reason::ReleaseHold));
+    // ... and released once it has passed for the hold time.
+    let later = MeasuredState {
+        stamp_s: 0.31,
+        ..calm
+    };
+    assert_eq!(
+        m.step(0.31, &later, Twist::new(0.2, 0.0)).action,
+        Action::Pass
+    );
+}
+
+#[test]
+fn limit_scales_both_components_and_releases_at_the_configured_rate() {
+    let mut m = jackal(Mode::Limit);
+    let (s, cmd) = risky(0.0);
+    let d = m.step(0.0, &s, cmd);
+    assert_eq!(d.action, Action::Limit);
+    assert!(
+        d.limit_scale > 0.5 && d.limit_scale < 1.0,
+        "{}",
+        d.limit_scale
+    );
+    assert!(
+        (d.output.w_radps / d.output.v_mps - 3.6).abs() < 1e-9,
+        "curvature kept"
+    );
+    // On flat ground the full command is safe, but λ may only rise 2/s.
+    let lam0 = d.limit_scale;
+    let flat = state(0.0, 0.0, 0.0, 0.0, 0.0);
+    let flat = MeasuredState {
+        stamp_s: 0.02,
+        ..flat
+    };
+    let d = m.step(0.02, &flat, Twist::new(1.0, 1.0));
+    assert_eq!(d.reason, Reason::ReleaseHold);
+    assert!(
+        (d.limit_scale - (lam0 + 0.04)).abs() < 1e-12,
+        "{} vs {lam0}",
+        d.limit_scale
+    );
+}
+
+#[test]
+fn paper_mode_decides_once_per_period_and_holds() {
+    // Eq. 7's ÷g hardly ever reaches 1 on the stock platforms, so this uses a
+    // Husky with a tall (0.4 m) CG: 2h/T = 1.40, g/(2h/T) = 7.0 m/s² of load;
+    // a 42° side slope gives 6.56 m/s² and the turn the rest.
+    let mut tall = presets::husky();
+    tall.mass.cg_height_m = 0.4;
+    let mut m = Monitor::new(tall, Settings::paper()).unwrap();
+    let s = state(42.0, 90.0, 0.5, 0.97, 0.0);
+    let d = m.step(0.0, &s, Twist::new(0.5, 0.97));
+    assert_eq!(d.action, Action::Brake, "{d:?}");
+    assert!(matches!(
+        d.reason,
+        Reason::PaperUnsafe | Reason::PaperCritical
+    ));
+    let p = d.paper.unwrap();
+    assert!(p.ltr_predicted >= 1.0 || p.ltr_critical >= 1.0);
+    // Within the 1 s period the brake holds even for a harmless command.
+    let calm = state(0.0, 0.0, 0.0, 0.0, 0.5);
+    let d = m.step(0.5, &calm, Twist::new(0.1, 0.0));
+    assert_eq!((d.action, d.reason), (Action::Brake, Reason::PaperHold));
+    // At the next decision instant the harmless command passes.
+    let calm = MeasuredState {
+        stamp_s: 1.0,
+        ..calm
+    };
+    let d = m.step(1.0, &calm, Twist::new(0.1, 0.0));
+    assert_eq!((d.action, d.reason), (Action::Pass, Reason::PaperSafeable));
+}
+
+#[test]
+fn paper_mode_misses_what_the_sound_check_catches() {
+    // The Jackal case that brake mode stops is passed by the published check.
+    let (s, cmd) = risky(0.0);
+    let mut paper = Monitor::new(presets::jackal(), Settings::paper()).unwrap();
+    let p = paper.step(0.0, &s, cmd);
+    let b = jackal(Mode::Brake).step(0.0, &s, cmd);
+    assert_eq!(b.action, Action::Brake);
+    assert_eq!(p.action, Action::Pass, "{:?}", p);
+}

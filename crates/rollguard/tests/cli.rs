@@ -1,0 +1,209 @@
+//! The `rollguard` binary as a user runs it.
+
+use std::process::Command;
+
+fn rollguard(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_rollguard"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into(),
+        String::from_utf8_lossy(&out.stderr).into(),
+    )
+}
+
+fn assess_json(args: &[&str]) -> serde_json::Value {
+    let mut all = vec!["assess", "--json"];
+    all.extend_from_slice(args);
+    let (code, out, err) = rollguard(&all);
+    assert_eq!(code, 0, "{err}");
+    serde_json::from_str(&out).unwrap()
+}
+
+const RISKY_JACKAL: &[&str] = &[
+    "--platform",
+    "jackal",
+    "--slope-deg",
+    "40",
+    "--heading-deg",
+    "90",
+    "--v",
+    "1",
+    "--w",
+    "2.5",
+    "--cmd-w",
+    "3.6",
+];
+
+#[test]
+fn json_has_the_documented_keys() {
+    let j = assess_json(&[
+        "--slope-deg",
+        "0",
+        "--heading-deg",
+        "0",
+        "--v",
+        "0.5",
+        "--w",
+        "0.2",
+    ]);
+    for key in [
+        "class",
+        "action",
+        "peak_index",
+        "index_now",
+        "margin",
+        "reason",
+    ] {
+        assert!(!j[key].is_null(), "missing {key}: {j}");
+    }
+    assert_eq!(j["class"], "safeable");
+    assert_eq!(j["action"], "pass");
+    assert_eq!(j["output"]["v"], 0.5);
+    assert_eq!(j["output"]["w"], 0.2);
+}
+
+#[test]
+fn risky_turn_is_braked_limited_or_passed_by_mode() {
+    let b = assess_json(RISKY_JACKAL);
+    assert_eq!(
+        (b["class"].as_str(), b["action"].as_str()),
+        (Some("critical"), Some("brake"))
+    );
+    assert_eq!(b["output"]["v"], 0.0);
+    let mut args = RISKY_JACKAL.to_vec();
+    args.extend_from_slice(&["--mode", "limit"]);
+    let l = assess_json(&args);
+    assert_eq!(l["action"], "limit");
+    let v = l["output"]["v"].as_f64().unwrap();
+    assert!(v > 0.0 && v < 1.0, "{l}");
+    let mut args = RISKY_JACKAL.to_vec();
+    args.extend_from_slice(&["--mode", "paper"]);
+    let p = assess_json(&args);
+    assert_eq!(p["action"], "pass");
+    assert_eq!(p["period_s"], 1.0);
+    assert!(p["paper"]["ltr_critical"].is_number());
+}
+
+#[test]
+fn human_output_names_class_action_and_reason() {
+    let mut args = vec!["assess"];
+    args.extend_from_slice(RISKY_JACKAL);
+    let (code, out, _) = rollguard(&args);
+    assert_eq!(code, 0);
+    assert!(
+        out.contains("critical") && out.contains("brake") && out.contains("reason"),
+        "{out}"
+    );
+}
+
+#[test]
+fn non_finite_input_is_a_verdict_not_an_error() {
+    let j = assess_json(&[
+        "--slope-deg",
+        "10",
+        "--heading-deg",
+        "0",
+        "--v",
+        "nan",
+        "--w",
+        "0",
+    ]);
+    assert_eq!(j["action"], "brake");
+    assert_eq!(j["reason_code"], "non_finite_input");
+}
+
+#[test]
+fn bad_arguments_and_bad_files_exit_2() {
+    let (code, _, err) = rollguard(&[
+        "assess",
+        "--slope-deg",
+        "x",
+        "--heading-deg",
+        "0",
+        "--v",
+        "0",
+        "--w",
+        "0",
+    ]);
+    assert_eq!(code, 2);
+    assert!(err.contains("--slope-deg"), "{err}");
+    let (code, _, err) = rollguard(&["assess", "--slope-deg", "1"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("--heading-deg"), "{err}");
+    let (code, _, err) = rollguard(&[
+        "assess",
+        "--platform",
+        "nosuch",
+        "--slope-deg",
+        "1",
+        "--heading-deg",
+        "0",
+        "--v",
+        "0",
+        "--w",
+        "0",
+    ]);
+    assert_eq!(code, 2);
+    assert!(err.contains("nosuch"), "{err}");
+    let (code, _, _) = rollguard(&[
+        "assess",
+        "--mode",
+        "gentle",
+        "--slope-deg",
+        "1",
+        "--heading-deg",
+        "0",
+        "--v",
+        "0",
+        "--w",
+        "0",
+    ]);
+    assert_eq!(code, 2);
+    let (code, _, _) = rollguard(&["frobnicate"]);
+    assert_eq!(code, 2);
+    let dir = std::env::temp_dir().join(format!("rollguard-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let bad = dir.join("bad.toml");
+    let husky = include_str!("../../../platforms/husky.toml")
+        .replace("cg_height_m = 0.1888", "cg_height_m = -1");
+    std::fs::write(&bad, husky).unwrap();
+    let (code, _, err) = rollguard(&[
+        "assess",
+        "--platform",
+        bad.to_str().unwrap(),
+        "--slope-deg",
+        "1",
+        "--heading-deg",
+        "0",
+        "--v",
+        "0",
+        "--w",
+        "0",
+    ]);
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("mass.cg_height_m") && err.contains("-1"),
+        "{err}"
+    );
+    let cfg = dir.join("monitor.toml");
+    std::fs::write(&cfg, "[monitor]\nrho_max = 3\n").unwrap();
+    let (code, _, err) = rollguard(&[
+        "assess",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--slope-deg",
+        "1",
+        "--heading-deg",
+        "0",
+        "--v",
+        "0",
+        "--w",
+        "0",
+    ]);
+    assert_eq!(code, 2);
+    assert!(err.contains("monitor.rho_max"), "{err}");
+    std::fs::remove_dir_all(&dir).ok();
+}
