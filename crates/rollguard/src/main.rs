@@ -8,6 +8,7 @@
 
 mod args;
 mod assess;
+mod campaign;
 mod output;
 mod settings_args;
 
@@ -20,6 +21,8 @@ USAGE:
     rollguard <COMMAND> [OPTIONS]
 
 COMMANDS:
+    campaign  Run a scenario's simulated trials in every monitor mode (the main job)
+    sim       Run one simulated trial
     assess    Evaluate one monitor decision on a plane (see `rollguard assess --help`)
     help      Print this message
 
@@ -51,6 +54,8 @@ fn main() -> ExitCode {
     let rest: Vec<_> = args.collect();
     let result = match command.to_str() {
         Some("assess") => assess::run(rest),
+        Some("campaign") => campaign::run(rest),
+        Some("sim") => campaign::run_sim(rest),
         Some("help" | "--help" | "-h") => {
             print!("{USAGE}");
             Ok(())

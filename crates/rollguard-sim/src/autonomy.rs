@@ -1,0 +1,168 @@
+//! Stand-ins for an autonomy stack: the command sequences a trial feeds the
+//! monitor. Deterministic for a given seed.
+
+use rollguard_core::Twist;
+
+use crate::rng::Rng;
+use crate::vehicle::Truth;
+
+/// A command program.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Program {
+    /// The same command throughout (the paper's experiment).
+    Constant(Twist),
+    /// Piecewise-constant commands, each held from its start time, s.
+    Steps(Vec<(f64, Twist)>),
+    /// Constant speed with the turn rate swept sinusoidally.
+    Sweep {
+        /// Speed, m/s.
+        v_mps: f64,
+        /// Turn-rate amplitude, rad/s.
+        w_amp_radps: f64,
+        /// Sweep period, s.
+        period_s: f64,
+    },
+    /// Chase waypoints (x, y in the slope plane, m) with a proportional
+    /// heading controller.
+    Waypoints {
+        /// The points, visited in order.
+        points: Vec<[f64; 2]>,
+        /// Cruise speed, m/s.
+        v_mps: f64,
+        /// Largest turn rate, rad/s.
+        w_max_radps: f64,
+    },
+}
+
+/// A program being executed.
+#[derive(Clone, Debug)]
+pub struct Autonomy {
+    program: Program,
+    next_waypoint: usize,
+}
+
+/// A waypoint counts as reached within this distance, m.
+pub const WAYPOINT_RADIUS_M: f64 = 0.75;
+
+impl Autonomy {
+    /// Starts a program.
+    pub fn new(program: Program) -> Self {
+        Self {
+            program,
+            next_waypoint: 0,
+        }
+    }
+
+    /// Waypoints reached so far.
+    pub fn waypoints_reached(&self) -> usize {
+        self.next_waypoint
+    }
+
+    /// Total waypoints (0 for other programs).
+    pub fn waypoint_count(&self) -> usize {
+        match &self.program {
+            Program::Waypoints { points, .. } => points.len(),
+            _ => 0,
+        }
+    }
+
+    /// The command at time `t_s` (since the program started) given where the
+    /// robot is (autonomy has its own localisation; here, the truth).
+    pub fn command(&mut self, t_s: f64, truth: &Truth) -> Twist {
+        match &self.program {
+            Program::Constant(c) => *c,
+            Program::Steps(steps) => steps
+                .iter()
+                .rev()
+                .find(|(t0, _)| *t0 <= t_s)
+                .map_or(Twist::ZERO, |(_, c)| *c),
+            Program::Sweep {
+                v_mps,
+                w_amp_radps,
+                period_s,
+            } => Twist::new(
+                *v_mps,
+                w_amp_radps * (std::f64::consts::TAU * t_s / period_s).sin(),
+            ),
+            Program::Waypoints {
+                points,
+                v_mps,
+                w_max_radps,
+            } => {
+                let Some(target) = points.get(self.next_waypoint) else {
+                    return Twist::ZERO;
+                };
+                let dx = target[0] - truth.position_m[0];
+                let dy = target[1] - truth.position_m[1];
+                if dx.hypot(dy) < WAYPOINT_RADIUS_M {
+                    self.next_waypoint += 1;
+                }
+                let err = wrap(dy.atan2(dx) - truth.yaw_rad);
+                let w = (2.0 * err).clamp(-w_max_radps, *w_max_radps);
+                let v = v_mps * err.cos().max(0.0);
+                Twist::new(v, w)
+            }
+        }
+    }
+}
+
+/// Wraps an angle to (−π, π].
+pub fn wrap(a: f64) -> f64 {
+    let t = std::f64::consts::TAU;
+    let mut x = a % t;
+    if x > std::f64::consts::PI {
+        x -= t;
+    } else if x <= -std::f64::consts::PI {
+        x += t;
+    }
+    x
+}
+
+/// A random but plausible program for `duration_s` within the given limits.
+pub fn random_program(rng: &mut Rng, duration_s: f64, v_max: f64, w_max: f64) -> Program {
+    match rng.index(3) {
+        0 => {
+            let mut t = 0.0;
+            let mut steps = Vec::new();
+            while t < duration_s {
+                steps.push((
+                    t,
+                    Twist::new(
+                        rng.uniform(-0.3, 1.0) * v_max,
+                        rng.uniform(-1.0, 1.0) * w_max,
+                    ),
+                ));
+                t += rng.uniform(1.5, 5.0);
+            }
+            Program::Steps(steps)
+        }
+        1 => Program::Sweep {
+            v_mps: rng.uniform(0.3, 1.0) * v_max,
+            w_amp_radps: rng.uniform(0.3, 1.0) * w_max,
+            period_s: rng.uniform(3.0, 12.0),
+        },
+        _ => {
+            let n = 4 + rng.index(4);
+            let points = (0..n)
+                .map(|_| [rng.uniform(-8.0, 8.0), rng.uniform(-8.0, 8.0)])
+                .collect();
+            Program::Waypoints {
+                points,
+                v_mps: rng.uniform(0.5, 1.0) * v_max,
+                w_max_radps: rng.uniform(0.5, 1.0) * w_max,
+            }
+        }
+    }
+}
+
+impl Program {
+    /// Short name for reports.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Program::Constant(_) => "constant",
+            Program::Steps(_) => "steps",
+            Program::Sweep { .. } => "sweep",
+            Program::Waypoints { .. } => "waypoints",
+        }
+    }
+}

@@ -1,0 +1,186 @@
+//! Runs every trial of a scenario in each monitor mode, in parallel, and
+//! sums the results. Deterministic for a given scenario: results are stored
+//! by trial index, whatever the thread that ran them.
+
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+use std::time::Instant;
+
+use crate::scenario::{PlannedTrial, Scenario};
+use crate::trial::{run_trial, MonitorChoice, TrialError, TrialResult, TrialSpec};
+
+/// One trial in one mode, with its result.
+#[derive(Clone, Debug)]
+pub struct Run {
+    /// The planned trial's index.
+    pub trial: usize,
+    /// The mode.
+    pub mode: MonitorChoice,
+    /// The result.
+    pub result: TrialResult,
+}
+
+/// Everything a campaign produced.
+#[derive(Clone, Debug)]
+pub struct CampaignResult {
+    /// The runs, ordered by (mode, trial).
+    pub runs: Vec<Run>,
+    /// Wall time of the whole campaign, s.
+    pub wall_s: f64,
+    /// Worker threads used.
+    pub jobs: usize,
+}
+
+/// The spec of `trial` in `mode` under `scenario`.
+pub fn spec_for(
+    scenario: &Scenario,
+    trial: &PlannedTrial,
+    mode: MonitorChoice,
+    record_trace: bool,
+) -> TrialSpec {
+    TrialSpec {
+        truth_platform: trial.truth,
+        monitor_platform: trial.nominal,
+        monitor_settings: scenario.monitor,
+        monitor: mode,
+        physics: trial.physics,
+        sensors: scenario.sensors,
+        actuation_latency_s: scenario.actuation_latency_s,
+        start_yaw_rad: trial.start_yaw_rad,
+        program: trial.program.clone(),
+        settle_s: scenario.settle_s,
+        duration_s: trial.duration_s,
+        rollover_tilt_rad: scenario.rollover_tilt_rad,
+        tick_s: scenario.tick_s,
+        noise_seed: trial.noise_seed,
+        record_trace,
+    }
+}
+
+/// Runs the campaign on `jobs` threads; `progress(done, total)` is called
+/// after every run.
+pub fn run_campaign(
+    scenario: &Scenario,
+    modes: &[MonitorChoice],
+    jobs: usize,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<CampaignResult, TrialError> {
+    let wall = Instant::now();
+    let work: Vec<(MonitorChoice, usize)> = modes
+        .iter()
+        .flat_map(|&m| (0..scenario.trials.len()).map(move |t| (m, t)))
+        .collect();
+    let total = work.len();
+    let next = AtomicUsize::new(0);
+    let done = AtomicUsize::new(0);
+    let slots: Mutex<Vec<Option<Result<TrialResult, TrialError>>>> =
+        Mutex::new((0..total).map(|_| None).collect());
+    let jobs = jobs.max(1).min(total.max(1));
+    std::thread::scope(|s| {
+        for _ in 0..jobs {
+            s.spawn(|| loop {
+                let i = next.fetch_add(1, Ordering::Relaxed);
+                let Some(&(mode, t)) = work.get(i) else { break };
+                let r = run_trial(&spec_for(scenario, &scenario.trials[t], mode, false));
+                if let Ok(mut slots) = slots.lock() {
+                    slots[i] = Some(r);
+                }
+                progress(done.fetch_add(1, Ordering::Relaxed) + 1, total);
+            });
+        }
+    });
+    let slots = slots.into_inner().unwrap_or_default();
+    let mut runs = Vec::with_capacity(total);
+    for (slot, &(mode, trial)) in slots.into_iter().zip(work.iter()) {
+        if let Some(r) = slot {
+            runs.push(Run {
+                trial,
+                mode,
+                result: r?,
+            });
+        }
+    }
+    Ok(CampaignResult {
+        runs,
+        wall_s: wall.elapsed().as_secs_f64(),
+        jobs,
+    })
+}
+
+/// Per-mode totals.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ModeSummary {
+    /// The mode.
+    pub mode: MonitorChoice,
+    /// Runs.
+    pub runs: usize,
+    /// Rollovers.
+    pub rollovers: usize,
+    /// Rollovers toward the right.
+    pub rollovers_right: usize,
+    /// Largest tilt over all runs, deg.
+    pub max_tilt_deg: f64,
+    /// Mean path length, m.
+    pub mean_distance_m: f64,
+    /// Mean fraction of ticks with an intervention.
+    pub intervention_fraction: f64,
+    /// Time with a wheel off the ground, summed, s.
+    pub liftoff_s: f64,
+    /// Simulated time, summed, s.
+    pub sim_time_s: f64,
+    /// Wall time of its runs, summed over threads, s.
+    pub cpu_s: f64,
+    /// Waypoints reached / total, summed.
+    pub waypoints: (usize, usize),
+    /// Progress relative to `off` on the trials where `off` did not roll:
+    /// mean of distance / distance(off). None for `off` itself.
+    pub relative_progress: Option<f64>,
+}
+
+/// Sums a campaign per mode.
+pub fn summarize(result: &CampaignResult, modes: &[MonitorChoice]) -> Vec<ModeSummary> {
+    let off: std::collections::HashMap<usize, &TrialResult> = result
+        .runs
+        .iter()
+        .filter(|r| r.mode == MonitorChoice::Off)
+        .map(|r| (r.trial, &r.result))
+        .collect();
+    modes
+        .iter()
+        .map(|&mode| {
+            let rs: Vec<&Run> = result.runs.iter().filter(|r| r.mode == mode).collect();
+            let n = rs.len().max(1) as f64;
+            let rel: Vec<f64> = rs
+                .iter()
+                .filter_map(|r| {
+                    let o = off.get(&r.trial)?;
+                    (!o.rolled && o.distance_m > 0.1).then(|| r.result.distance_m / o.distance_m)
+                })
+                .collect();
+            ModeSummary {
+                mode,
+                runs: rs.len(),
+                rollovers: rs.iter().filter(|r| r.result.rolled).count(),
+                rollovers_right: rs
+                    .iter()
+                    .filter(|r| r.result.roll_toward_right == Some(true))
+                    .count(),
+                max_tilt_deg: rs.iter().map(|r| r.result.max_tilt_deg).fold(0.0, f64::max),
+                mean_distance_m: rs.iter().map(|r| r.result.distance_m).sum::<f64>() / n,
+                intervention_fraction: rs
+                    .iter()
+                    .map(|r| r.result.intervention_fraction)
+                    .sum::<f64>()
+                    / n,
+                liftoff_s: rs.iter().map(|r| r.result.liftoff_s).sum(),
+                sim_time_s: rs.iter().map(|r| r.result.sim_time_s).sum(),
+                cpu_s: rs.iter().map(|r| r.result.wall_s).sum(),
+                waypoints: rs.iter().fold((0, 0), |a, r| {
+                    (a.0 + r.result.waypoints.0, a.1 + r.result.waypoints.1)
+                }),
+                relative_progress: (mode != MonitorChoice::Off && !rel.is_empty())
+                    .then(|| rel.iter().sum::<f64>() / rel.len() as f64),
+            }
+        })
+        .collect()
+}

@@ -1,0 +1,16 @@
+//! # rollguard-sim
+//!
+//! A rapier3d simulator of skid-steer platforms on slopes with the rollguard
+//! monitor in the loop.
+#![warn(missing_docs)]
+
+pub mod autonomy;
+pub mod campaign;
+pub mod controller;
+pub mod report;
+pub mod rng;
+pub mod scenario;
+pub mod sensors;
+pub mod svg;
+pub mod trial;
+pub mod vehicle;

@@ -1,0 +1,443 @@
+//! Campaign outputs: the JSON summary, a CSV row per run, and SVG plots
+//! (rollovers per turn rate and speed by mode, as the paper's Figure 4; an
+//! overhead trajectory, as Figure 5; the index and tilt over time with the
+//! monitor's interventions marked).
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::Path;
+
+use serde_json::{json, Value};
+
+use crate::campaign::{CampaignResult, ModeSummary};
+use crate::scenario::Scenario;
+use crate::svg::{Axes, Svg, PALETTE};
+use crate::trial::{MonitorChoice, TrialResult};
+
+fn num(x: f64) -> Value {
+    if x.is_finite() {
+        json!(x)
+    } else {
+        Value::Null
+    }
+}
+
+/// Rollovers per key (e.g. commanded turn rate), per mode.
+pub fn rollovers_by(
+    scenario: &Scenario,
+    result: &CampaignResult,
+    key: impl Fn(usize) -> Option<String>,
+) -> BTreeMap<String, BTreeMap<&'static str, usize>> {
+    let mut out: BTreeMap<String, BTreeMap<&'static str, usize>> = BTreeMap::new();
+    for r in &result.runs {
+        let Some(k) = key(r.trial) else { continue };
+        let e = out
+            .entry(k)
+            .or_default()
+            .entry(r.mode.as_str())
+            .or_insert(0);
+        if r.result.rolled {
+            *e += 1;
+        }
+    }
+    let _ = scenario;
+    out
+}
+
+fn by_w(s: &Scenario) -> impl Fn(usize) -> Option<String> + '_ {
+    |t| s.trials[t].command.map(|c| format!("{:.2}", c.w_radps))
+}
+fn by_v(s: &Scenario) -> impl Fn(usize) -> Option<String> + '_ {
+    |t| s.trials[t].command.map(|c| format!("{:.2}", c.v_mps))
+}
+fn by_slope(s: &Scenario) -> impl Fn(usize) -> Option<String> + '_ {
+    |t| {
+        let d = s.trials[t].physics.slope_rad.to_degrees();
+        let lo = (d / 10.0).floor() * 10.0;
+        Some(format!("{lo:02.0}-{:02.0}", lo + 10.0))
+    }
+}
+fn by_platform(s: &Scenario) -> impl Fn(usize) -> Option<String> + '_ {
+    |t| Some(s.trials[t].platform_name.clone())
+}
+
+/// The JSON summary.
+pub fn summary_json(
+    scenario: &Scenario,
+    result: &CampaignResult,
+    summaries: &[ModeSummary],
+) -> Value {
+    let constant = scenario.trials.iter().all(|t| t.command.is_some());
+    let modes: serde_json::Map<String, Value> = summaries
+        .iter()
+        .map(|m| {
+            (
+                m.mode.as_str().to_string(),
+                json!({
+                    "runs": m.runs,
+                    "rollovers": m.rollovers,
+                    "rollovers_toward_right": m.rollovers_right,
+                    "max_tilt_deg": num(m.max_tilt_deg),
+                    "mean_distance_m": num(m.mean_distance_m),
+                    "intervention_fraction": num(m.intervention_fraction),
+                    "wheel_liftoff_s": num(m.liftoff_s),
+                    "sim_time_s": num(m.sim_time_s),
+                    "cpu_s": num(m.cpu_s),
+                    "real_time_factor_per_core": num(m.sim_time_s / m.cpu_s.max(1e-9)),
+                    "waypoints_reached": m.waypoints.0,
+                    "waypoints_total": m.waypoints.1,
+                    "progress_vs_off": m.relative_progress.map(num).unwrap_or(Value::Null),
+                }),
+            )
+        })
+        .collect();
+    let table = |f: &dyn Fn(usize) -> Option<String>| json!(rollovers_by(scenario, result, f));
+    let sim_s: f64 = summaries.iter().map(|m| m.sim_time_s).sum();
+    let cpu_s: f64 = summaries.iter().map(|m| m.cpu_s).sum();
+    json!({
+        "scenario": scenario.name,
+        "seed": scenario.seed,
+        "trials": scenario.trials.len(),
+        "modes": modes,
+        "rollovers_by_turn_rate": if constant { table(&by_w(scenario)) } else { Value::Null },
+        "rollovers_by_speed": if constant { table(&by_v(scenario)) } else { Value::Null },
+        "rollovers_by_slope_deg": table(&by_slope(scenario)),
+        "rollovers_by_platform": table(&by_platform(scenario)),
+        "timing": {
+            "wall_s": num(result.wall_s),
+            "jobs": result.jobs,
+            "sim_time_s": num(sim_s),
+            "cpu_s": num(cpu_s),
+            "real_time_factor_per_core": num(sim_s / cpu_s.max(1e-9)),
+            "real_time_factor_wall": num(sim_s / result.wall_s.max(1e-9)),
+        },
+        "settings": {
+            "dt_s": scenario.trials.first().map(|t| t.physics.dt_s),
+            "solver_iterations": scenario.trials.first().map(|t| t.physics.solver_iterations),
+            "monitor_period_s": scenario.monitor.period_s,
+            "rho_max": scenario.monitor.rho_max,
+            "tick_s": scenario.tick_s,
+            "rollover_tilt_deg": scenario.rollover_tilt_rad.to_degrees(),
+        },
+    })
+}
+
+/// One CSV row per run.
+pub fn runs_csv(scenario: &Scenario, result: &CampaignResult) -> String {
+    let mut s = String::from("mode,trial,platform,program,cmd_v_mps,cmd_w_radps,slope_deg,friction,start_heading_deg,rolled,roll_time_s,roll_side,max_tilt_deg,liftoff_s,distance_m,sim_time_s,safeable_s,critical_s,unsafe_s,unknown_s,intervention_fraction,waypoints_reached,waypoints_total,wall_s\n");
+    for r in &result.runs {
+        let t = &scenario.trials[r.trial];
+        let x = &r.result;
+        let (cv, cw) = t.command.map_or((String::new(), String::new()), |c| {
+            (c.v_mps.to_string(), c.w_radps.to_string())
+        });
+        let _ = writeln!(
+            s,
+            "{},{},{},{},{cv},{cw},{:.3},{:.3},{:.1},{},{},{},{:.2},{:.2},{:.3},{:.2},{:.2},{:.2},{:.2},{:.2},{:.4},{},{},{:.3}",
+            r.mode.as_str(),
+            r.trial,
+            t.platform_name,
+            t.program.kind(),
+            t.physics.slope_rad.to_degrees(),
+            t.physics.friction,
+            t.start_yaw_rad.to_degrees(),
+            x.rolled,
+            x.roll_time_s.map_or(String::new(), |v| format!("{v:.2}")),
+            x.roll_toward_right.map_or("", |r| if r { "right" } else { "left" }),
+            x.max_tilt_deg,
+            x.liftoff_s,
+            x.distance_m,
+            x.sim_time_s,
+            x.class_time_s[0],
+            x.class_time_s[1],
+            x.class_time_s[2],
+            x.class_time_s[3],
+            x.intervention_fraction,
+            x.waypoints.0,
+            x.waypoints.1,
+            x.wall_s
+        );
+    }
+    s
+}
+
+fn bar_chart(
+    svg: &mut Svg,
+    origin: (f64, f64),
+    title: &str,
+    xlabel: &str,
+    data: &BTreeMap<String, BTreeMap<&'static str, usize>>,
+    modes: &[MonitorChoice],
+) {
+    let max = data
+        .values()
+        .flat_map(|m| m.values())
+        .copied()
+        .max()
+        .unwrap_or(0)
+        .max(1) as f64;
+    let ax = Axes {
+        px: (origin.0 + 50.0, origin.1 + 30.0, 330.0, 200.0),
+        x: (0.0, data.len().max(1) as f64),
+        y: (0.0, max),
+    };
+    ax.draw(svg, title, xlabel, "rollovers", 0, max.min(10.0) as usize);
+    let group = ax.px.2 / data.len().max(1) as f64;
+    let bw = group * 0.8 / modes.len().max(1) as f64;
+    for (gi, (key, counts)) in data.iter().enumerate() {
+        let gx = ax.px.0 + gi as f64 * group + group * 0.1;
+        for (mi, m) in modes.iter().enumerate() {
+            let n = counts.get(m.as_str()).copied().unwrap_or(0) as f64;
+            let y = ax.sy(n);
+            svg.rect(
+                gx + mi as f64 * bw,
+                y,
+                bw * 0.9,
+                ax.sy(0.0) - y,
+                PALETTE[mi % PALETTE.len()],
+                0.85,
+            );
+        }
+        svg.text(
+            gx + group * 0.4,
+            ax.px.1 + ax.px.3 + 16.0,
+            key,
+            10.0,
+            "middle",
+        );
+    }
+}
+
+fn legend(svg: &mut Svg, x: f64, y: f64, modes: &[MonitorChoice]) {
+    for (i, m) in modes.iter().enumerate() {
+        svg.rect(
+            x + i as f64 * 80.0,
+            y - 9.0,
+            10.0,
+            10.0,
+            PALETTE[i % PALETTE.len()],
+            0.85,
+        );
+        svg.text(x + i as f64 * 80.0 + 14.0, y, m.as_str(), 11.0, "start");
+    }
+}
+
+/// Figure 4: rollovers per commanded turn rate and per speed (or, for
+/// random programs, per slope band and per platform), by mode.
+pub fn rollovers_svg(
+    scenario: &Scenario,
+    result: &CampaignResult,
+    modes: &[MonitorChoice],
+) -> String {
+    let mut svg = Svg::new(820.0, 320.0);
+    let constant = scenario.trials.iter().all(|t| t.command.is_some());
+    if constant {
+        bar_chart(
+            &mut svg,
+            (0.0, 20.0),
+            "rollovers per commanded turn rate",
+            "turn rate, rad/s",
+            &rollovers_by(scenario, result, by_w(scenario)),
+            modes,
+        );
+        bar_chart(
+            &mut svg,
+            (410.0, 20.0),
+            "rollovers per commanded speed",
+            "speed, m/s",
+            &rollovers_by(scenario, result, by_v(scenario)),
+            modes,
+        );
+    } else {
+        bar_chart(
+            &mut svg,
+            (0.0, 20.0),
+            "rollovers per slope band",
+            "slope, deg",
+            &rollovers_by(scenario, result, by_slope(scenario)),
+            modes,
+        );
+        bar_chart(
+            &mut svg,
+            (410.0, 20.0),
+            "rollovers per platform",
+            "platform",
+            &rollovers_by(scenario, result, by_platform(scenario)),
+            modes,
+        );
+    }
+    legend(&mut svg, 60.0, 310.0, modes);
+    svg.finish()
+}
+
+/// Figure 5: overhead trajectories of one trial in each mode (x downhill).
+pub fn trajectory_svg(title: &str, traces: &[(MonitorChoice, TrialResult)]) -> String {
+    let mut svg = Svg::new(520.0, 560.0);
+    let pts = traces
+        .iter()
+        .flat_map(|(_, r)| r.trace.iter().map(|p| (p.y_m, p.x_m)));
+    let (mut lo, mut hi) = (
+        (f64::INFINITY, f64::INFINITY),
+        (f64::NEG_INFINITY, f64::NEG_INFINITY),
+    );
+    for (a, b) in pts {
+        lo = (lo.0.min(a), lo.1.min(b));
+        hi = (hi.0.max(a), hi.1.max(b));
+    }
+    if !lo.0.is_finite() {
+        lo = (-1.0, -1.0);
+        hi = (1.0, 1.0);
+    }
+    let span = (hi.0 - lo.0).max(hi.1 - lo.1).max(1.0) * 1.1;
+    let (cx, cy) = ((lo.0 + hi.0) / 2.0, (lo.1 + hi.1) / 2.0);
+    // Screen x = −y (across the slope, left to right), screen down = +x (downhill).
+    let ax = Axes {
+        px: (60.0, 40.0, 420.0, 420.0),
+        x: (-(cx + span / 2.0), -(cx - span / 2.0)),
+        y: (-(cy + span / 2.0), -(cy - span / 2.0)),
+    };
+    ax.draw(
+        &mut svg,
+        title,
+        "across the slope, m (−y)",
+        "up the slope, m (−x)",
+        5,
+        5,
+    );
+    for (i, (m, r)) in traces.iter().enumerate() {
+        let color =
+            PALETTE[MonitorChoice::ALL.iter().position(|x| x == m).unwrap_or(i) % PALETTE.len()];
+        let line: Vec<(f64, f64)> = r
+            .trace
+            .iter()
+            .map(|p| (ax.sx(-p.y_m), ax.sy(-p.x_m)))
+            .collect();
+        svg.polyline(&line, color, 1.5);
+        if let Some(&(x, y)) = line.last() {
+            if r.rolled {
+                svg.text(x, y, "✕ rolled", 11.0, "start");
+            }
+        }
+    }
+    svg.text(490.0, 60.0, "downhill ↓", 11.0, "end");
+    let modes: Vec<MonitorChoice> = traces.iter().map(|(m, _)| *m).collect();
+    legend(&mut svg, 60.0, 540.0, &modes);
+    svg.finish()
+}
+
+/// The index (monitor's view) and the true tilt over time for one trial,
+/// with the monitor's interventions shaded.
+pub fn timeline_svg(
+    title: &str,
+    monitored: &(MonitorChoice, TrialResult),
+    unmonitored: Option<&TrialResult>,
+) -> String {
+    let mut svg = Svg::new(820.0, 520.0);
+    let r = &monitored.1;
+    let t_end = r
+        .trace
+        .last()
+        .map_or(1.0, |p| p.t_s)
+        .max(
+            unmonitored
+                .and_then(|u| u.trace.last())
+                .map_or(0.0, |p| p.t_s),
+        )
+        .max(0.1);
+    let top = Axes {
+        px: (70.0, 40.0, 700.0, 180.0),
+        x: (0.0, t_end),
+        y: (0.0, 1.2),
+    };
+    top.draw(
+        &mut svg,
+        &format!("{title}: rollover index ({} mode)", monitored.0.as_str()),
+        "",
+        "index",
+        8,
+        6,
+    );
+    for w in r.trace.windows(2) {
+        if w[0].action != rollguard_core::Action::Pass {
+            svg.rect(
+                top.sx(w[0].t_s),
+                top.px.1,
+                (top.sx(w[1].t_s) - top.sx(w[0].t_s)).max(0.5),
+                top.px.3,
+                "#D55E00",
+                0.2,
+            );
+        }
+    }
+    let now: Vec<(f64, f64)> = r
+        .trace
+        .iter()
+        .map(|p| (top.sx(p.t_s), top.sy(p.index_now.clamp(0.0, 1.2))))
+        .collect();
+    let peak: Vec<(f64, f64)> = r
+        .trace
+        .iter()
+        .map(|p| (top.sx(p.t_s), top.sy(p.peak_index.clamp(0.0, 1.2))))
+        .collect();
+    svg.polyline(&now, PALETTE[2], 1.2);
+    svg.polyline(&peak, PALETTE[1], 1.0);
+    svg.text(
+        780.0,
+        52.0,
+        "index now (blue), peak predicted (orange), intervening (shaded)",
+        10.0,
+        "end",
+    );
+    let bottom = Axes {
+        px: (70.0, 290.0, 700.0, 180.0),
+        x: (0.0, t_end),
+        y: (0.0, 90.0),
+    };
+    bottom.draw(
+        &mut svg,
+        "true tilt from the slope normal",
+        "time, s",
+        "tilt, deg",
+        8,
+        6,
+    );
+    svg.line(
+        bottom.px.0,
+        bottom.sy(75.0),
+        bottom.px.0 + bottom.px.2,
+        bottom.sy(75.0),
+        "#999",
+        1.0,
+    );
+    let tilt: Vec<(f64, f64)> = r
+        .trace
+        .iter()
+        .map(|p| (bottom.sx(p.t_s), bottom.sy(p.tilt_deg.min(90.0))))
+        .collect();
+    svg.polyline(&tilt, PALETTE[2], 1.2);
+    if let Some(u) = unmonitored {
+        let tilt: Vec<(f64, f64)> = u
+            .trace
+            .iter()
+            .map(|p| (bottom.sx(p.t_s), bottom.sy(p.tilt_deg.min(90.0))))
+            .collect();
+        svg.polyline(&tilt, PALETTE[0], 1.0);
+        svg.text(
+            780.0,
+            302.0,
+            "monitored (blue), unmonitored (black), rollover threshold (grey)",
+            10.0,
+            "end",
+        );
+    }
+    svg.finish()
+}
+
+/// Writes every output into `dir`.
+pub fn write_all(dir: &Path, files: &[(&str, String)]) -> std::io::Result<()> {
+    std::fs::create_dir_all(dir)?;
+    for (name, text) in files {
+        std::fs::write(dir.join(name), text)?;
+    }
+    Ok(())
+}

@@ -1,0 +1,556 @@
+//! Scenario files (`scenarios/*.toml`): what a campaign simulates. Two
+//! stages like every rollguard file: [`RawScenario`] mirrors the file (unknown
+//! keys are errors), [`Scenario::from_raw`] validates it into typed settings
+//! and expands it into a deterministic list of trials.
+
+use std::path::Path;
+
+use rollguard_config::{load_platform, RawMonitor};
+use rollguard_core::{Platform, Settings, Twist};
+use serde::Deserialize;
+
+use crate::autonomy::{random_program, Program};
+use crate::rng::Rng;
+use crate::sensors::SensorSettings;
+use crate::vehicle::PhysicsSettings;
+
+/// Why a scenario could not be used.
+#[derive(Debug, thiserror::Error)]
+pub enum ScenarioError {
+    /// Unreadable file.
+    #[error("cannot read `{path}`: {source}")]
+    Read {
+        /// The path.
+        path: String,
+        /// The error.
+        source: std::io::Error,
+    },
+    /// Not TOML or not the schema.
+    #[error("`{path}`: {message}")]
+    Parse {
+        /// The path.
+        path: String,
+        /// The parser's message (line, column, key).
+        message: String,
+    },
+    /// A value out of range.
+    #[error("`{path}`: `{field}` must be {expected}, found {found}")]
+    Invalid {
+        /// The path.
+        path: String,
+        /// The key.
+        field: &'static str,
+        /// The range.
+        expected: &'static str,
+        /// The value.
+        found: String,
+    },
+    /// A platform or monitor file named by the scenario is bad.
+    #[error("`{path}`: {source}")]
+    Config {
+        /// The scenario path.
+        path: String,
+        /// The error.
+        source: rollguard_config::ConfigError,
+    },
+}
+
+/// The file, key for key.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+#[allow(missing_docs)]
+pub struct RawScenario {
+    pub name: String,
+    #[serde(default)]
+    pub description: String,
+    pub seed: u64,
+    pub platform: Vec<RawPlatformChoice>,
+    pub physics: RawPhysics,
+    pub terrain: RawTerrain,
+    #[serde(default)]
+    pub perturbation: RawPerturbation,
+    #[serde(default)]
+    pub sensors: RawSensors,
+    pub autonomy: RawAutonomy,
+    #[serde(default)]
+    pub monitor: RawMonitor,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+#[allow(missing_docs)]
+pub struct RawPlatformChoice {
+    pub name: String,
+    pub wheel_speed_max_mps: Option<f64>,
+    pub wheel_torque_max_nm: f64,
+    pub motor_gain_nms_per_rad: f64,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+#[allow(missing_docs)]
+pub struct RawPhysics {
+    pub dt_s: f64,
+    pub solver_iterations: usize,
+    pub rollover_tilt_deg: f64,
+    pub settle_s: f64,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+#[allow(missing_docs)]
+pub struct RawTerrain {
+    pub slope_deg: [f64; 2],
+    pub friction: [f64; 2],
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+#[allow(missing_docs)]
+pub struct RawPerturbation {
+    #[serde(default)]
+    pub mass_rel: f64,
+    #[serde(default)]
+    pub cg_lateral_m: f64,
+    #[serde(default)]
+    pub friction_rel: f64,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+#[allow(missing_docs)]
+pub struct RawSensors {
+    #[serde(default)]
+    pub odom_v_noise_mps: f64,
+    #[serde(default)]
+    pub odom_w_noise_radps: f64,
+    #[serde(default)]
+    pub attitude_noise_deg: f64,
+    #[serde(default)]
+    pub latency_s: f64,
+    pub actuation_latency_s: Option<f64>,
+    pub tick_s: Option<f64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields, tag = "kind", rename_all = "kebab-case")]
+#[allow(missing_docs)]
+pub enum RawAutonomy {
+    /// The paper's experiment: each command held for `rotations` turns.
+    Constant {
+        commands: Vec<[f64; 2]>,
+        trials_per_command: usize,
+        rotations: f64,
+    },
+    /// Random steps, sweeps and waypoint chases.
+    Random { trials: usize, duration_s: f64 },
+}
+
+/// One trial of a campaign, independent of the monitor mode (every mode runs
+/// the same trials, so the comparison is paired).
+#[derive(Clone, Debug)]
+pub struct PlannedTrial {
+    /// Index in the campaign.
+    pub index: usize,
+    /// Platform name.
+    pub platform_name: String,
+    /// Nominal platform (what the monitor believes).
+    pub nominal: Platform,
+    /// Perturbed platform (what is simulated).
+    pub truth: Platform,
+    /// Physics, with this trial's slope and friction.
+    pub physics: PhysicsSettings,
+    /// Start heading from the fall line, rad.
+    pub start_yaw_rad: f64,
+    /// The command program.
+    pub program: Program,
+    /// The constant command, for per-command tables (constant programs).
+    pub command: Option<Twist>,
+    /// Program duration, s.
+    pub duration_s: f64,
+    /// Seed of the sensor noise.
+    pub noise_seed: u64,
+}
+
+/// A validated scenario.
+#[derive(Clone, Debug)]
+pub struct Scenario {
+    /// Name.
+    pub name: String,
+    /// Description.
+    pub description: String,
+    /// Seed.
+    pub seed: u64,
+    /// Monitor settings for the sound modes.
+    pub monitor: Settings,
+    /// Sensors.
+    pub sensors: SensorSettings,
+    /// Actuation latency, s.
+    pub actuation_latency_s: f64,
+    /// Monitor tick, s.
+    pub tick_s: f64,
+    /// Settle time, s.
+    pub settle_s: f64,
+    /// Rollover tilt, rad.
+    pub rollover_tilt_rad: f64,
+    /// The trials.
+    pub trials: Vec<PlannedTrial>,
+}
+
+fn check(
+    path: &str,
+    field: &'static str,
+    ok: bool,
+    expected: &'static str,
+    found: impl std::fmt::Display,
+) -> Result<(), ScenarioError> {
+    if ok {
+        Ok(())
+    } else {
+        Err(ScenarioError::Invalid {
+            path: path.into(),
+            field,
+            expected,
+            found: found.to_string(),
+        })
+    }
+}
+
+fn range_ok(r: [f64; 2], lo: f64, hi: f64) -> bool {
+    r.iter().all(|x| x.is_finite()) && r[0] >= lo && r[1] <= hi && r[0] <= r[1]
+}
+
+impl Scenario {
+    /// Reads and validates a scenario file.
+    pub fn load(path: &Path) -> Result<Self, ScenarioError> {
+        let p = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Read {
+            path: p.clone(),
+            source,
+        })?;
+        Self::parse(&p, &text)
+    }
+
+    /// Parses and validates scenario text (`path` names it in errors).
+    pub fn parse(path: &str, text: &str) -> Result<Self, ScenarioError> {
+        let raw: RawScenario = toml::from_str(text).map_err(|e| ScenarioError::Parse {
+            path: path.into(),
+            message: e.to_string(),
+        })?;
+        Self::from_raw(path, raw)
+    }
+
+    /// The one validating conversion, and the expansion into trials.
+    pub fn from_raw(path: &str, raw: RawScenario) -> Result<Self, ScenarioError> {
+        let ph = &raw.physics;
+        check(
+            path,
+            "physics.dt_s",
+            ph.dt_s.is_finite() && ph.dt_s > 0.0 && ph.dt_s <= 0.01,
+            "in (0, 0.01] s",
+            ph.dt_s,
+        )?;
+        check(
+            path,
+            "physics.solver_iterations",
+            (1..=64).contains(&ph.solver_iterations),
+            "in [1, 64]",
+            ph.solver_iterations,
+        )?;
+        check(
+            path,
+            "physics.rollover_tilt_deg",
+            (10.0..=180.0).contains(&ph.rollover_tilt_deg),
+            "in [10, 180] deg",
+            ph.rollover_tilt_deg,
+        )?;
+        check(
+            path,
+            "physics.settle_s",
+            (0.0..=10.0).contains(&ph.settle_s),
+            "in [0, 10] s",
+            ph.settle_s,
+        )?;
+        check(
+            path,
+            "terrain.slope_deg",
+            range_ok(raw.terrain.slope_deg, 0.0, 60.0),
+            "an ordered [lo, hi] within [0, 60] deg",
+            format!("{:?}", raw.terrain.slope_deg),
+        )?;
+        check(
+            path,
+            "terrain.friction",
+            range_ok(raw.terrain.friction, 0.05, 10.0),
+            "an ordered [lo, hi] within [0.05, 10]",
+            format!("{:?}", raw.terrain.friction),
+        )?;
+        let pt = &raw.perturbation;
+        check(
+            path,
+            "perturbation.mass_rel",
+            (0.0..0.5).contains(&pt.mass_rel),
+            "in [0, 0.5)",
+            pt.mass_rel,
+        )?;
+        check(
+            path,
+            "perturbation.friction_rel",
+            (0.0..0.9).contains(&pt.friction_rel),
+            "in [0, 0.9)",
+            pt.friction_rel,
+        )?;
+        check(
+            path,
+            "perturbation.cg_lateral_m",
+            (0.0..0.1).contains(&pt.cg_lateral_m),
+            "in [0, 0.1) m",
+            pt.cg_lateral_m,
+        )?;
+        let s = &raw.sensors;
+        for (field, x) in [
+            ("sensors.odom_v_noise_mps", s.odom_v_noise_mps),
+            ("sensors.odom_w_noise_radps", s.odom_w_noise_radps),
+            ("sensors.attitude_noise_deg", s.attitude_noise_deg),
+            ("sensors.latency_s", s.latency_s),
+        ] {
+            check(
+                path,
+                field,
+                x.is_finite() && (0.0..=1.0).contains(&x),
+                "in [0, 1]",
+                x,
+            )?;
+        }
+        let actuation_latency_s = s.actuation_latency_s.unwrap_or(0.02);
+        check(
+            path,
+            "sensors.actuation_latency_s",
+            (0.0..=1.0).contains(&actuation_latency_s),
+            "in [0, 1] s",
+            actuation_latency_s,
+        )?;
+        let tick_s = s.tick_s.unwrap_or(0.02);
+        check(
+            path,
+            "sensors.tick_s",
+            tick_s >= ph.dt_s && tick_s <= 1.0,
+            "in [physics.dt_s, 1] s",
+            tick_s,
+        )?;
+        check(
+            path,
+            "platform",
+            !raw.platform.is_empty(),
+            "at least one [[platform]] table",
+            "none",
+        )?;
+        for pc in &raw.platform {
+            if let Some(w) = pc.wheel_speed_max_mps {
+                check(
+                    path,
+                    "platform.wheel_speed_max_mps",
+                    w.is_finite() && w > 0.0,
+                    "> 0 m/s",
+                    w,
+                )?;
+            }
+            check(
+                path,
+                "platform.wheel_torque_max_nm",
+                pc.wheel_torque_max_nm.is_finite() && pc.wheel_torque_max_nm > 0.0,
+                "> 0 N m",
+                pc.wheel_torque_max_nm,
+            )?;
+            check(
+                path,
+                "platform.motor_gain_nms_per_rad",
+                pc.motor_gain_nms_per_rad.is_finite() && pc.motor_gain_nms_per_rad > 0.0,
+                "> 0 N m s/rad",
+                pc.motor_gain_nms_per_rad,
+            )?;
+        }
+        let monitor = raw
+            .monitor
+            .into_settings(path)
+            .map_err(|source| ScenarioError::Config {
+                path: path.into(),
+                source,
+            })?;
+        let mut platforms = Vec::new();
+        for pc in &raw.platform {
+            let mut p = load_platform(&pc.name)
+                .map_err(|source| ScenarioError::Config {
+                    path: path.into(),
+                    source,
+                })?
+                .platform;
+            if let Some(w) = pc.wheel_speed_max_mps {
+                p.limits.wheel_speed_max_mps = w;
+            }
+            platforms.push((
+                pc.name.clone(),
+                p,
+                pc.wheel_torque_max_nm,
+                pc.motor_gain_nms_per_rad,
+            ));
+        }
+
+        let mut trials = Vec::new();
+        let mut rng = Rng::new(raw.seed);
+        let sensors = SensorSettings {
+            odom_v_noise_mps: s.odom_v_noise_mps,
+            odom_w_noise_radps: s.odom_w_noise_radps,
+            attitude_noise_rad: s.attitude_noise_deg.to_radians(),
+            latency_s: s.latency_s,
+        };
+        let mut push = |rng: &mut Rng,
+                        (name, nominal, torque, gain): &(String, Platform, f64, f64),
+                        program: Program,
+                        command: Option<Twist>,
+                        duration_s: f64| {
+            let mut truth = *nominal;
+            truth.mass.chassis_mass_kg *= 1.0 + rng.uniform(-pt.mass_rel, pt.mass_rel);
+            truth.mass.cg_lateral_offset_m += rng.uniform(-pt.cg_lateral_m, pt.cg_lateral_m);
+            let slope = rng.uniform(raw.terrain.slope_deg[0], raw.terrain.slope_deg[1]);
+            let friction = rng.uniform(raw.terrain.friction[0], raw.terrain.friction[1])
+                * (1.0 + rng.uniform(-pt.friction_rel, pt.friction_rel));
+            let start_yaw_rad = rng.uniform(-std::f64::consts::PI, std::f64::consts::PI);
+            let noise_seed = rng.next_u64();
+            trials.push(PlannedTrial {
+                index: trials.len(),
+                platform_name: name.to_string(),
+                nominal: *nominal,
+                truth,
+                physics: PhysicsSettings {
+                    dt_s: ph.dt_s,
+                    solver_iterations: ph.solver_iterations,
+                    friction,
+                    slope_rad: slope.to_radians(),
+                    wheel_torque_max_nm: *torque,
+                    motor_gain_nms_per_rad: *gain,
+                },
+                start_yaw_rad,
+                program,
+                command,
+                duration_s,
+                noise_seed,
+            });
+        };
+        match &raw.autonomy {
+            RawAutonomy::Constant {
+                commands,
+                trials_per_command,
+                rotations,
+            } => {
+                check(
+                    path,
+                    "autonomy.commands",
+                    !commands.is_empty(),
+                    "a non-empty list of [v_mps, w_radps]",
+                    "[]",
+                )?;
+                check(
+                    path,
+                    "autonomy.rotations",
+                    rotations.is_finite() && *rotations > 0.0 && *rotations <= 20.0,
+                    "in (0, 20]",
+                    rotations,
+                )?;
+                check(
+                    path,
+                    "autonomy.trials_per_command",
+                    (1..=10_000).contains(trials_per_command),
+                    "in [1, 10000]",
+                    trials_per_command,
+                )?;
+                for plat in &platforms {
+                    let p = &plat.1;
+                    for c in commands {
+                        check(
+                            path,
+                            "autonomy.commands",
+                            c.iter().all(|x| x.is_finite()) && c[1] != 0.0,
+                            "finite [v, w] with w != 0",
+                            format!("{c:?}"),
+                        )?;
+                        check(
+                            path,
+                            "autonomy.commands",
+                            c[0].abs() <= p.limits.v_max_mps && c[1].abs() <= p.limits.w_max_radps,
+                            "within the platform's velocity limits",
+                            format!("{c:?}"),
+                        )?;
+                        let cmd = Twist::new(c[0], c[1]);
+                        let duration = rotations * std::f64::consts::TAU / c[1].abs();
+                        for _ in 0..*trials_per_command {
+                            push(&mut rng, plat, Program::Constant(cmd), Some(cmd), duration);
+                        }
+                    }
+                }
+            }
+            RawAutonomy::Random {
+                trials: n,
+                duration_s,
+            } => {
+                check(
+                    path,
+                    "autonomy.trials",
+                    (1..=100_000).contains(n),
+                    "in [1, 100000]",
+                    n,
+                )?;
+                check(
+                    path,
+                    "autonomy.duration_s",
+                    duration_s.is_finite() && *duration_s > 0.0 && *duration_s <= 600.0,
+                    "in (0, 600] s",
+                    duration_s,
+                )?;
+                for plat in &platforms {
+                    let p = &plat.1;
+                    for _ in 0..*n {
+                        let program = random_program(
+                            &mut rng,
+                            *duration_s,
+                            p.limits.v_max_mps,
+                            p.limits.w_max_radps,
+                        );
+                        push(&mut rng, plat, program, None, *duration_s);
+                    }
+                }
+            }
+        }
+        Ok(Self {
+            name: raw.name,
+            description: raw.description,
+            seed: raw.seed,
+            monitor,
+            sensors,
+            actuation_latency_s,
+            tick_s,
+            settle_s: ph.settle_s,
+            rollover_tilt_rad: ph.rollover_tilt_deg.to_radians(),
+            trials,
+        })
+    }
+
+    /// Keeps the first `n` trials of each command (constant programs) or the
+    /// first `n` per platform (random programs).
+    pub fn limit_trials(&mut self, n: usize) {
+        let mut seen: std::collections::HashMap<(String, Option<(u64, u64)>), usize> =
+            Default::default();
+        self.trials.retain(|t| {
+            let key = (
+                t.platform_name.clone(),
+                t.command.map(|c| (c.v_mps.to_bits(), c.w_radps.to_bits())),
+            );
+            let k = seen.entry(key).or_insert(0);
+            *k += 1;
+            *k <= n
+        });
+        for (i, t) in self.trials.iter_mut().enumerate() {
+            t.index = i;
+        }
+    }
+}

@@ -1,0 +1,304 @@
+//! The rapier3d world: a flat ground, gravity tilted by the slope, and a
+//! skid-steer vehicle built from a [`Platform`] (DESIGN.md §6).
+//!
+//! Frames: the world z axis is the slope normal; the fall line points along
+//! world +x (gravity = g·(sin α, 0, −cos α)). So a vehicle with yaw ψ about
+//! world z has heading ψ relative to the fall line, as
+//! [`rollguard_core::Attitude`] defines it.
+//!
+//! The vehicle: one chassis body with the platform's chassis mass, CG and
+//! principal inertias set explicitly (its box collider has no density); one
+//! body per wheel with a capsule collider along the axle (radius = wheel
+//! radius, segment = tyre width, so tipping happens about the outer tyre
+//! edge), joined to the chassis by an impulse revolute joint with a
+//! force-based velocity motor and a torque limit. Coulomb friction, no
+//! sleeping. The prototype's findings decided each of these (multibody
+//! joints under-turn, the default friction model distorts skid turning,
+//! sharp cylinders blow up, convex hulls flip, rounded cylinders jitter).
+
+use rapier3d::prelude::*;
+use rollguard_core::math::G_MPS2;
+use rollguard_core::Platform;
+
+/// Physics settings of one world.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PhysicsSettings {
+    /// Time step, s.
+    pub dt_s: f64,
+    /// Solver iterations per step.
+    pub solver_iterations: usize,
+    /// Coulomb friction coefficient of ground and wheels.
+    pub friction: f64,
+    /// Slope inclination, rad.
+    pub slope_rad: f64,
+    /// Torque limit of each wheel's motor, N·m.
+    pub wheel_torque_max_nm: f64,
+    /// Velocity-motor gain, N·m per rad/s of speed error.
+    pub motor_gain_nms_per_rad: f64,
+}
+
+/// What the physics engine knows (ground truth; the monitor never sees it).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Truth {
+    /// Chassis origin (geometric centre at axle height), world, m.
+    pub position_m: [f64; 3],
+    /// Yaw of the chassis x axis about the slope normal, rad (= heading from the fall line).
+    pub yaw_rad: f64,
+    /// Angle between the chassis up axis and the slope normal, rad.
+    pub tilt_rad: f64,
+    /// Sign of the tilt's roll component: + when the left side is up (rolling toward the right).
+    pub roll_toward_right: bool,
+    /// Chassis orientation (x, y, z, w), world.
+    pub orientation: [f64; 4],
+    /// Chassis linear velocity, world, m/s.
+    pub linvel_mps: [f64; 3],
+    /// Chassis angular velocity, world, rad/s.
+    pub angvel_radps: [f64; 3],
+    /// Number of wheels touching the ground.
+    pub wheels_in_contact: usize,
+}
+
+struct Wheel {
+    collider: ColliderHandle,
+    body: RigidBodyHandle,
+    joint: ImpulseJointHandle,
+    left: bool,
+}
+
+/// The world with one vehicle in it.
+pub struct World {
+    world: PhysicsWorld,
+    chassis: RigidBodyHandle,
+    ground: ColliderHandle,
+    wheels: Vec<Wheel>,
+    settings: PhysicsSettings,
+    time_s: f64,
+}
+
+fn v3(x: f64, y: f64, z: f64) -> Vector {
+    Vector::new(x as f32, y as f32, z as f32)
+}
+
+impl World {
+    /// Builds the world with the vehicle at rest (wheels just touching the
+    /// ground) at the origin with the given yaw.
+    pub fn new(platform: &Platform, settings: PhysicsSettings, yaw_rad: f64) -> Self {
+        let mut world = PhysicsWorld::new();
+        let (sa, ca) = (settings.slope_rad.sin(), settings.slope_rad.cos());
+        world.gravity = v3(G_MPS2 * sa, 0.0, -G_MPS2 * ca);
+        let ip = &mut world.integration_parameters;
+        ip.dt = settings.dt_s as f32;
+        ip.num_solver_iterations = settings.solver_iterations.max(1);
+        ip.friction_model = FrictionModel::Coulomb;
+
+        let mu = settings.friction as f32;
+        let ground = ColliderBuilder::cuboid(1000.0, 1000.0, 0.5)
+            .translation(v3(0.0, 0.0, -0.5))
+            .friction(mu)
+            .build();
+        let ground = world.insert_collider(ground, None);
+
+        let g = &platform.geometry;
+        let m = &platform.mass;
+        let r = g.wheel_radius_m;
+        let total = m.total_mass_kg();
+        let n_wheels = 2.0 * f64::from(m.wheels_per_side);
+        // Chassis CG from the combined CG: the wheels sit at axle height,
+        // symmetric about the centre line.
+        let cg_z = (total * m.cg_height_m - n_wheels * m.wheel_mass_kg * r) / m.chassis_mass_kg;
+        let cg_y = total * m.cg_lateral_offset_m / m.chassis_mass_kg;
+        let origin_z = r + 0.002;
+        let rot = Rotation::from_rotation_z(yaw_rad as f32);
+        let chassis_mprops = MassProperties::new(
+            v3(0.0, cg_y, cg_z - r),
+            m.chassis_mass_kg as f32,
+            v3(
+                m.chassis_inertia_kgm2[0],
+                m.chassis_inertia_kgm2[1],
+                m.chassis_inertia_kgm2[2],
+            ),
+        );
+        let chassis_body = RigidBodyBuilder::dynamic()
+            .translation(v3(0.0, 0.0, origin_z))
+            .rotation(rot.to_scaled_axis())
+            .additional_mass_properties(chassis_mprops)
+            .can_sleep(false)
+            .build();
+        let half_x = 0.5 * g.wheelbase_m + 0.8 * r;
+        let half_y = (0.5 * (g.track_m - g.wheel_width_m) - 0.01).max(0.05);
+        let half_z = (0.8 * r).min(0.12);
+        let chassis_box = ColliderBuilder::cuboid(half_x as f32, half_y as f32, half_z as f32)
+            .translation(v3(0.0, 0.0, 0.02))
+            .density(0.0)
+            .friction(mu)
+            .build();
+        let (chassis, _) = world.insert(chassis_body, chassis_box);
+
+        let per_side = usize::from(m.wheels_per_side);
+        let i_other = m.wheel_mass_kg * (3.0 * r * r + g.wheel_width_m * g.wheel_width_m) / 12.0;
+        let mut wheels = Vec::with_capacity(2 * per_side);
+        for left in [true, false] {
+            for k in 0..per_side {
+                let x = if per_side == 1 {
+                    0.0
+                } else {
+                    g.wheelbase_m * (k as f64 / (per_side - 1) as f64 - 0.5)
+                };
+                let y = if left {
+                    0.5 * g.track_m
+                } else {
+                    -0.5 * g.track_m
+                };
+                let local = v3(x, y, 0.0);
+                let world_pos = v3(0.0, 0.0, origin_z) + rot * local;
+                let body = RigidBodyBuilder::dynamic()
+                    .translation(world_pos)
+                    .rotation(rot.to_scaled_axis())
+                    .additional_mass_properties(MassProperties::new(
+                        Vector::ZERO,
+                        m.wheel_mass_kg.max(1e-3) as f32,
+                        v3(
+                            i_other.max(1e-5),
+                            m.wheel_spin_inertia_kgm2,
+                            i_other.max(1e-5),
+                        ),
+                    ))
+                    .can_sleep(false)
+                    .build();
+                let collider =
+                    ColliderBuilder::capsule_y((0.5 * g.wheel_width_m).max(1e-3) as f32, r as f32)
+                        .density(0.0)
+                        .friction(mu)
+                        .build();
+                let (body, collider) = world.insert(body, collider);
+                let joint = RevoluteJointBuilder::new(Vector::Y)
+                    .local_anchor1(local)
+                    .local_anchor2(Vector::ZERO)
+                    .contacts_enabled(false)
+                    .motor_model(MotorModel::ForceBased)
+                    .motor_velocity(0.0, settings.motor_gain_nms_per_rad as f32)
+                    .motor_max_force(settings.wheel_torque_max_nm as f32);
+                let joint = world.insert_impulse_joint(chassis, body, joint);
+                wheels.push(Wheel {
+                    collider,
+                    body,
+                    joint,
+                    left,
+                });
+            }
+        }
+        Self {
+            world,
+            chassis,
+            ground,
+            wheels,
+            settings,
+            time_s: 0.0,
+        }
+    }
+
+    /// Simulated time, s.
+    pub fn time_s(&self) -> f64 {
+        self.time_s
+    }
+
+    /// The physics settings.
+    pub fn settings(&self) -> &PhysicsSettings {
+        &self.settings
+    }
+
+    /// Sets the wheel-speed targets of each side's motors, rad/s of the wheel.
+    pub fn set_wheel_targets(&mut self, left_radps: f64, right_radps: f64) {
+        let gain = self.settings.motor_gain_nms_per_rad as f32;
+        for w in &self.wheels {
+            let target = if w.left { left_radps } else { right_radps };
+            if let Some(j) = self.world.impulse_joints.get_mut(w.joint, false) {
+                j.data
+                    .set_motor_velocity(JointAxis::AngX, target as f32, gain);
+            }
+        }
+    }
+
+    /// Re-tilts gravity to a new slope (for slowly ramped static tests).
+    pub fn set_slope(&mut self, slope_rad: f64) {
+        self.settings.slope_rad = slope_rad;
+        self.world.gravity = v3(G_MPS2 * slope_rad.sin(), 0.0, -G_MPS2 * slope_rad.cos());
+    }
+
+    /// Advances one time step.
+    pub fn step(&mut self) {
+        self.world.step();
+        self.time_s += self.settings.dt_s;
+    }
+
+    /// Mean spin rate of each side's wheels relative to the chassis, rad/s
+    /// (what the encoders measure).
+    pub fn wheel_spin_radps(&self) -> (f64, f64) {
+        let Some(ch) = self.world.bodies.get(self.chassis) else {
+            return (0.0, 0.0);
+        };
+        let axle = *ch.rotation() * Vector::Y;
+        let (mut l, mut r, mut nl, mut nr) = (0.0, 0.0, 0.0, 0.0);
+        for w in &self.wheels {
+            if let Some(b) = self.world.bodies.get(w.body) {
+                let rel = (b.angvel() - ch.angvel()).dot(axle) as f64;
+                if w.left {
+                    l += rel;
+                    nl += 1.0;
+                } else {
+                    r += rel;
+                    nr += 1.0;
+                }
+            }
+        }
+        (l / f64::max(nl, 1.0), r / f64::max(nr, 1.0))
+    }
+
+    /// Ground truth of the chassis.
+    pub fn truth(&self) -> Truth {
+        let Some(ch) = self.world.bodies.get(self.chassis) else {
+            return Truth {
+                position_m: [0.0; 3],
+                yaw_rad: 0.0,
+                tilt_rad: 0.0,
+                roll_toward_right: false,
+                orientation: [0.0, 0.0, 0.0, 1.0],
+                linvel_mps: [0.0; 3],
+                angvel_radps: [0.0; 3],
+                wheels_in_contact: 0,
+            };
+        };
+        let q = *ch.rotation();
+        let up = q * Vector::Z;
+        let fwd = q * Vector::X;
+        let left = q * Vector::Y;
+        let p = ch.translation();
+        let lv = ch.linvel();
+        let av = ch.angvel();
+        let in_contact = self
+            .wheels
+            .iter()
+            .filter(|w| {
+                self.world
+                    .narrow_phase
+                    .contact_pair(w.collider, self.ground)
+                    .is_some_and(|c| c.has_any_active_contact())
+            })
+            .count();
+        Truth {
+            position_m: [p.x as f64, p.y as f64, p.z as f64],
+            yaw_rad: (fwd.y as f64).atan2(fwd.x as f64),
+            tilt_rad: (up.z as f64).clamp(-1.0, 1.0).acos(),
+            roll_toward_right: left.z > 0.0,
+            orientation: [q.x as f64, q.y as f64, q.z as f64, q.w as f64],
+            linvel_mps: [lv.x as f64, lv.y as f64, lv.z as f64],
+            angvel_radps: [av.x as f64, av.y as f64, av.z as f64],
+            wheels_in_contact: in_contact,
+        }
+    }
+
+    /// Number of wheels.
+    pub fn wheel_count(&self) -> usize {
+        self.wheels.len()
+    }
+}

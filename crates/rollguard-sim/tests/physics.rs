@@ -1,0 +1,103 @@
+//! The simulated vehicle against the analytic numbers it must reproduce.
+
+use rollguard_core::{presets, rollover::static_tip_angle_rad, Side};
+use rollguard_sim::vehicle::{PhysicsSettings, World};
+
+fn settings(slope_deg: f64, friction: f64) -> PhysicsSettings {
+    PhysicsSettings {
+        dt_s: 0.001,
+        solver_iterations: 8,
+        friction,
+        slope_rad: slope_deg.to_radians(),
+        wheel_torque_max_nm: 60.0,
+        motor_gain_nms_per_rad: 500.0,
+    }
+}
+
+/// Ramps the slope up by 1°/s with the wheels held; returns the slope at
+/// which one side's wheels leave the ground.
+fn tip_angle_deg(yaw_deg: f64) -> f64 {
+    let p = presets::husky();
+    let mut w = World::new(&p, settings(45.0, 3.0), yaw_deg.to_radians());
+    for _ in 0..500 {
+        w.step();
+    }
+    let mut slope = 45.0f64;
+    while slope < 75.0 {
+        w.set_slope(slope.to_radians());
+        w.step();
+        let t = w.truth();
+        if t.tilt_rad > 3f64.to_radians() {
+            return slope;
+        }
+        slope += 0.001;
+    }
+    f64::NAN
+}
+
+#[test]
+fn static_tipping_matches_the_outer_edge_angle_on_both_sides() {
+    let p = presets::husky();
+    // Yaw +90°: downhill on the right, tipping toward the CG side.
+    let right = tip_angle_deg(90.0);
+    let want_right = static_tip_angle_rad(&p, Side::Right).to_degrees();
+    let left = tip_angle_deg(-90.0);
+    let want_left = static_tip_angle_rad(&p, Side::Left).to_degrees();
+    println!(
+        "tip right {right:.2} (analytic {want_right:.2}), left {left:.2} (analytic {want_left:.2})"
+    );
+    assert!(
+        (right - want_right).abs() < 2.0,
+        "right {right} vs {want_right}"
+    );
+    assert!((left - want_left).abs() < 2.0, "left {left} vs {want_left}");
+}
+
+use rollguard_core::Twist;
+use rollguard_sim::controller::DiffDrive;
+
+/// Drives with a constant command on flat ground; returns the mean speed
+/// (along the path) and yaw rate over the last `measure_s` seconds.
+fn drive_flat(cmd: Twist, friction: f64, run_s: f64, measure_s: f64) -> (f64, f64) {
+    let p = presets::husky();
+    let mut w = World::new(&p, settings(0.0, friction), 0.0);
+    let mut drive = DiffDrive::new(&p, 0.001);
+    let steps = (run_s / 0.001) as usize;
+    let from = steps - (measure_s / 0.001) as usize;
+    let (mut dist, mut yaw, mut last) = (0.0, 0.0, w.truth());
+    for i in 0..steps {
+        let (l, r) = drive.step(cmd);
+        w.set_wheel_targets(l, r);
+        w.step();
+        let t = w.truth();
+        if i >= from {
+            dist +=
+                (t.position_m[0] - last.position_m[0]).hypot(t.position_m[1] - last.position_m[1]);
+            yaw += rollguard_sim::autonomy::wrap(t.yaw_rad - last.yaw_rad);
+        }
+        last = t;
+    }
+    (dist / measure_s, yaw / measure_s)
+}
+
+#[test]
+fn straight_driving_reaches_the_commanded_speed_on_flat_ground() {
+    let (v, w) = drive_flat(Twist::new(0.8, 0.0), 1.0, 4.0, 2.0);
+    println!("straight: v {v:.3} m/s, w {w:.4} rad/s");
+    assert!((v - 0.8).abs() < 0.03, "{v}");
+    assert!(w.abs() < 0.02, "{w}");
+}
+
+#[test]
+fn skid_turning_under_turns_like_the_real_husky() {
+    // DESIGN.md §6: relative to the kinematic turn rate over the geometric
+    // track, (u_R − u_L)/T, skid turning yields about 1/1.875 of it (which is
+    // why Clearpath's controller multiplies the track by 1.875).
+    let p = presets::husky();
+    let half = 0.5 * p.geometry.track_m * p.kinematics.controller_track_multiplier;
+    let kinematic = 2.0 * half / p.geometry.track_m; // for a 1 rad/s command
+    let (_, w) = drive_flat(Twist::new(0.0, 1.0), 1.0, 6.0, 3.0);
+    let ratio = w / kinematic;
+    println!("in-place turn: {w:.3} rad/s of {kinematic:.3} kinematic, ratio {ratio:.3} (1/1.875 = 0.533)");
+    assert!((ratio - 1.0 / 1.875).abs() < 0.1, "{ratio}");
+}

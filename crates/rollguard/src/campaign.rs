@@ -1,0 +1,297 @@
+//! `rollguard campaign` and `rollguard sim`: the simulator with the monitor
+//! in the loop.
+
+use std::ffi::OsString;
+use std::io::{IsTerminal, Write};
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use rollguard_sim::campaign::{run_campaign, spec_for, summarize};
+use rollguard_sim::report;
+use rollguard_sim::scenario::Scenario;
+use rollguard_sim::trial::{run_trial, MonitorChoice};
+use serde_json::json;
+
+use crate::args::{self, Opt};
+use crate::UsageError;
+
+/// The default scenario, compiled in so `rollguard campaign` works anywhere.
+const DEFAULT_SCENARIO: (&str, &str) = (
+    "scenarios/paper-40deg.toml",
+    include_str!("../../../scenarios/paper-40deg.toml"),
+);
+
+const HELP: &str = "\
+rollguard campaign — run a scenario's trials in every monitor mode
+
+USAGE:
+    rollguard campaign [--scenario FILE] [--monitor off,paper,brake,limit] [--trials N]
+                       [--jobs N] [--out DIR] [--json]
+
+OPTIONS:
+    --scenario FILE   scenario file [default: scenarios/paper-40deg.toml, built in]
+    --monitor LIST    modes to run, comma-separated [default: off,paper,brake,limit]
+    --trials N        keep the first N trials per command (per platform for random programs)
+    --jobs N          worker threads [default: available cores]
+    --out DIR         output folder [default: out/<scenario name>/]
+    --json            print the JSON summary on stdout instead of the tables
+    -h, --help        print this help
+
+Writes summary.json, runs.csv, rollovers.svg (Figure 4), trajectory.svg
+(Figure 5) and timeline.svg (index and tilt over time) into --out.
+";
+
+const SIM_HELP: &str = "\
+rollguard sim — run one trial of a scenario and print what happened
+
+USAGE:
+    rollguard sim [--scenario FILE] --trial K [--monitor MODE] [--json]
+";
+
+fn load_scenario(path: &Option<PathBuf>) -> Result<Scenario> {
+    Ok(match path {
+        Some(p) => Scenario::load(p).map_err(|e| UsageError(e.to_string()))?,
+        None => Scenario::parse(DEFAULT_SCENARIO.0, DEFAULT_SCENARIO.1)
+            .map_err(|e| UsageError(e.to_string()))?,
+    })
+}
+
+fn parse_modes(s: &str) -> Result<Vec<MonitorChoice>> {
+    let mut modes = Vec::new();
+    for part in s.split(',').map(str::trim).filter(|p| !p.is_empty()) {
+        let m = MonitorChoice::parse(part).ok_or_else(|| {
+            UsageError(format!(
+                "--monitor: expected off, paper, brake or limit, found `{part}`"
+            ))
+        })?;
+        if !modes.contains(&m) {
+            modes.push(m);
+        }
+    }
+    if modes.is_empty() {
+        return Err(UsageError("--monitor: no mode given".into()).into());
+    }
+    Ok(modes)
+}
+
+fn positive_int(p: &mut lexopt::Parser, name: &str) -> Result<usize> {
+    let s = args::string(p, name)?;
+    match s.parse::<usize>() {
+        Ok(n) if n > 0 => Ok(n),
+        _ => Err(UsageError(format!(
+            "--{name}: expected a whole number > 0, found `{s}`"
+        ))
+        .into()),
+    }
+}
+
+/// Runs `rollguard campaign`.
+pub fn run(argv: Vec<OsString>) -> Result<()> {
+    let mut p = lexopt::Parser::from_args(argv);
+    let (mut scenario_path, mut modes, mut trials, mut jobs, mut out, mut as_json) =
+        (None, MonitorChoice::ALL.to_vec(), None, None, None, false);
+    while let Some(opt) = args::next(&mut p)? {
+        let name = match &opt {
+            Opt::Long(s) => s.clone(),
+            Opt::Short('h') => "help".into(),
+            _ => return Err(opt.unexpected()),
+        };
+        match name.as_str() {
+            "scenario" => scenario_path = Some(PathBuf::from(p.value()?)),
+            "monitor" => modes = parse_modes(&args::string(&mut p, "monitor")?)?,
+            "trials" => trials = Some(positive_int(&mut p, "trials")?),
+            "jobs" => jobs = Some(positive_int(&mut p, "jobs")?),
+            "out" => out = Some(PathBuf::from(p.value()?)),
+            "json" => as_json = true,
+            "help" => {
+                print!("{HELP}");
+                return Ok(());
+            }
+            _ => return Err(opt.unexpected()),
+        }
+    }
+    let mut scenario = load_scenario(&scenario_path)?;
+    if let Some(n) = trials {
+        scenario.limit_trials(n);
+    }
+    let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let out = out.unwrap_or_else(|| PathBuf::from("out").join(&scenario.name));
+    let tty = std::io::stderr().is_terminal();
+    let progress = move |done: usize, total: usize| {
+        if tty {
+            let w = 40;
+            let filled = done * w / total.max(1);
+            eprint!(
+                "\r[{}{}] {done}/{total} runs",
+                "#".repeat(filled),
+                " ".repeat(w - filled)
+            );
+            if done == total {
+                eprintln!();
+            }
+            let _ = std::io::stderr().flush();
+        }
+    };
+    let result = run_campaign(&scenario, &modes, jobs, &progress)?;
+    let summaries = summarize(&result, &modes);
+    let summary = report::summary_json(&scenario, &result, &summaries);
+
+    // Plots of one trial: the first whose unmonitored run rolled (else the first).
+    let pick = result
+        .runs
+        .iter()
+        .find(|r| r.mode == MonitorChoice::Off && r.result.rolled)
+        .map_or(0, |r| r.trial);
+    let mut traces = Vec::new();
+    if let Some(t) = scenario.trials.get(pick) {
+        for &m in &modes {
+            traces.push((m, run_trial(&spec_for(&scenario, t, m, true))?));
+        }
+    }
+    let title = format!("trial {pick}");
+    let monitored = traces
+        .iter()
+        .find(|(m, _)| *m == MonitorChoice::Brake)
+        .or_else(|| traces.iter().find(|(m, _)| *m != MonitorChoice::Off))
+        .or(traces.first());
+    let unmonitored = traces
+        .iter()
+        .find(|(m, _)| *m == MonitorChoice::Off)
+        .map(|(_, r)| r);
+    let mut files = vec![
+        (
+            "summary.json",
+            serde_json::to_string_pretty(&summary)? + "\n",
+        ),
+        ("runs.csv", report::runs_csv(&scenario, &result)),
+        (
+            "rollovers.svg",
+            report::rollovers_svg(&scenario, &result, &modes),
+        ),
+        ("trajectory.svg", report::trajectory_svg(&title, &traces)),
+    ];
+    if let Some(m) = monitored {
+        files.push(("timeline.svg", report::timeline_svg(&title, m, unmonitored)));
+    }
+    report::write_all(&out, &files)
+        .with_context(|| format!("writing outputs to {}", out.display()))?;
+
+    if as_json {
+        println!("{summary}");
+        return Ok(());
+    }
+    println!(
+        "rollguard campaign: {} — {} trials × {} modes, {} jobs, {:.1} s wall",
+        scenario.name,
+        scenario.trials.len(),
+        modes.len(),
+        result.jobs,
+        result.wall_s
+    );
+    let by = |title: &str, key: &str| {
+        if let Some(obj) = summary[key].as_object() {
+            println!("\nrollovers per {title}");
+            print!("  {:>10}", title);
+            for m in &modes {
+                print!(" {:>7}", m.as_str());
+            }
+            println!();
+            for (k, v) in obj {
+                print!("  {k:>10}");
+                for m in &modes {
+                    print!(" {:>7}", v[m.as_str()].as_u64().unwrap_or(0));
+                }
+                println!();
+            }
+        }
+    };
+    by("turn rate", "rollovers_by_turn_rate");
+    by("speed", "rollovers_by_speed");
+    if summary["rollovers_by_turn_rate"].is_null() {
+        by("slope band", "rollovers_by_slope_deg");
+        by("platform", "rollovers_by_platform");
+    }
+    println!("\n  mode     runs  rolled  max tilt  mean dist  intervening  progress vs off");
+    for m in &summaries {
+        println!(
+            "  {:<7} {:>5} {:>7} {:>8.1}° {:>8.1} m {:>11.1}% {:>16}",
+            m.mode.as_str(),
+            m.runs,
+            m.rollovers,
+            m.max_tilt_deg,
+            m.mean_distance_m,
+            100.0 * m.intervention_fraction,
+            m.relative_progress
+                .map_or("—".to_string(), |p| format!("{:.0}%", 100.0 * p))
+        );
+    }
+    let t = &summary["timing"];
+    println!(
+        "\n  real-time factor {:.1}× per core, {:.1}× wall; outputs in {}",
+        t["real_time_factor_per_core"].as_f64().unwrap_or(0.0),
+        t["real_time_factor_wall"].as_f64().unwrap_or(0.0),
+        out.display()
+    );
+    Ok(())
+}
+
+/// Runs `rollguard sim`.
+pub fn run_sim(argv: Vec<OsString>) -> Result<()> {
+    let mut p = lexopt::Parser::from_args(argv);
+    let (mut scenario_path, mut trial, mut mode, mut as_json) =
+        (None, None, MonitorChoice::Brake, false);
+    while let Some(opt) = args::next(&mut p)? {
+        let name = match &opt {
+            Opt::Long(s) => s.clone(),
+            Opt::Short('h') => "help".into(),
+            _ => return Err(opt.unexpected()),
+        };
+        match name.as_str() {
+            "scenario" => scenario_path = Some(PathBuf::from(p.value()?)),
+            "trial" => {
+                let s = args::string(&mut p, "trial")?;
+                trial = Some(s.parse::<usize>().map_err(|_| {
+                    UsageError(format!("--trial: expected a whole number, found `{s}`"))
+                })?);
+            }
+            "monitor" => {
+                let s = args::string(&mut p, "monitor")?;
+                mode = MonitorChoice::parse(&s).ok_or_else(|| {
+                    UsageError(format!(
+                        "--monitor: expected off, paper, brake or limit, found `{s}`"
+                    ))
+                })?;
+            }
+            "json" => as_json = true,
+            "help" => {
+                print!("{SIM_HELP}");
+                return Ok(());
+            }
+            _ => return Err(opt.unexpected()),
+        }
+    }
+    let scenario = load_scenario(&scenario_path)?;
+    let k = trial
+        .ok_or_else(|| UsageError(format!("missing required option --trial\n\n{SIM_HELP}")))?;
+    let t = scenario.trials.get(k).ok_or_else(|| {
+        UsageError(format!(
+            "--trial: {k} is out of range, the scenario has {} trials",
+            scenario.trials.len()
+        ))
+    })?;
+    let r = run_trial(&spec_for(&scenario, t, mode, false))?;
+    let obj = json!({
+        "scenario": scenario.name, "trial": k, "monitor": mode.as_str(), "platform": t.platform_name,
+        "slope_deg": t.physics.slope_rad.to_degrees(), "friction": t.physics.friction,
+        "start_heading_deg": t.start_yaw_rad.to_degrees(), "program": t.program.kind(),
+        "rolled": r.rolled, "roll_time_s": r.roll_time_s, "max_tilt_deg": r.max_tilt_deg,
+        "distance_m": r.distance_m, "sim_time_s": r.sim_time_s, "intervention_fraction": r.intervention_fraction,
+        "wheel_liftoff_s": r.liftoff_s, "wall_s": r.wall_s, "real_time_factor": r.sim_time_s / r.wall_s.max(1e-9),
+    });
+    if as_json {
+        println!("{obj}");
+    } else {
+        println!("{}", serde_json::to_string_pretty(&obj)?);
+    }
+    Ok(())
+}
