@@ -114,8 +114,14 @@ impl Axes {
         svg.line(l, t, l, t + h, "#000", 1.0);
         svg.text(l + w / 2.0, t - 8.0, title, 13.0, "middle");
         svg.text(l + w / 2.0, t + h + 34.0, xlabel, 11.0, "middle");
-        svg.text(l - 40.0, t + h / 2.0, ylabel, 11.0, "middle");
-        for i in 0..=xticks {
+        let _ = writeln!(
+            svg.body,
+            r#"<text x="{x:.1}" y="{y:.1}" font-size="11" font-family="sans-serif" text-anchor="middle" transform="rotate(-90 {x:.1} {y:.1})">{}</text>"#,
+            esc(ylabel),
+            x = l - 34.0,
+            y = t + h / 2.0
+        );
+        for i in (0..=xticks).filter(|_| xticks > 0) {
             let x = self.x.0 + (self.x.1 - self.x.0) * i as f64 / xticks.max(1) as f64;
             svg.line(self.sx(x), t + h, self.sx(x), t + h + 4.0, "#000", 1.0);
             svg.text(self.sx(x), t + h + 16.0, &tick(x), 10.0, "middle");

@@ -1,0 +1,163 @@
+//! Scored scenario tests and the determinism golden of the simulator.
+
+use rollguard_sim::campaign::{run_campaign, spec_for, summarize};
+use rollguard_sim::scenario::Scenario;
+use rollguard_sim::trial::{run_trial, MonitorChoice};
+
+const PAPER: &str = include_str!("../../../scenarios/paper-40deg.toml");
+
+/// The paper scenario cut to its most aggressive command, (1 m/s, 2 rad/s),
+/// where unmonitored rollovers happen.
+fn small_paper(trials: usize) -> Scenario {
+    let text = PAPER
+        .replace(
+            "commands = [[0.5, 0.5], [0.5, 1.0], [0.5, 1.5], [0.5, 2.0], [1.0, 0.5], [1.0, 1.0], [1.0, 1.5], [1.0, 2.0]]",
+            "commands = [[1.0, 2.0]]",
+        )
+        .replace("trials_per_command = 10", &format!("trials_per_command = {trials}"));
+    assert!(
+        text.contains("commands = [[1.0, 2.0]]"),
+        "the paper scenario's command list changed; update this test"
+    );
+    Scenario::parse("small-paper", &text).unwrap()
+}
+
+#[test]
+fn shipped_scenarios_parse() {
+    let s = Scenario::parse("paper", PAPER).unwrap();
+    assert_eq!(s.trials.len(), 80, "8 commands x 10 trials");
+    let r = Scenario::parse(
+        "random",
+        include_str!("../../../scenarios/random-slopes.toml"),
+    )
+    .unwrap();
+    assert_eq!(r.trials.len(), 200, "100 per platform");
+    assert!(r.trials.iter().any(|t| t.platform_name == "jackal"));
+}
+
+#[test]
+fn bad_scenario_values_name_the_key() {
+    let e = Scenario::parse("bad", &PAPER.replace("dt_s = 0.001", "dt_s = -1.0"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("physics.dt_s") && e.contains("-1"), "{e}");
+    let e = Scenario::parse(
+        "bad",
+        &PAPER.replace("slope_deg = [40.0, 40.0]", "slope_deg = [40.0, 30.0]"),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("terrain.slope_deg"), "{e}");
+    let e = Scenario::parse(
+        "bad",
+        &PAPER
+            .replace("[[1.0, 2.0]]", "[[3.0, 2.0]]")
+            .replace("[1.0, 2.0]]", "[3.0, 2.0]]"),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("autonomy.commands"), "{e}");
+    let e = Scenario::parse(
+        "bad",
+        &PAPER.replace("terrain_friction = 1.0", "terrain_friction = -1.0"),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("monitor.terrain_friction"), "{e}");
+}
+
+/// Scored like nav2's bag tests: count rollovers per mode on the same
+/// (paired) trials. The physics must produce unmonitored rollovers, or the
+/// campaign measures nothing, and the monitor must not make things worse.
+/// It does NOT yet hold the monitored count at zero: in rapier at mu = 3 the
+/// rollovers are friction trips the rollover index does not predict (README,
+/// "Campaigns"); that assertion belongs here once the check covers them.
+#[test]
+fn small_campaign_unmonitored_rolls_and_the_monitor_rolls_no_more() {
+    let s = small_paper(6);
+    let modes = [
+        MonitorChoice::Off,
+        MonitorChoice::Brake,
+        MonitorChoice::Limit,
+    ];
+    let r = run_campaign(&s, &modes, 2, &|_, _| {}).unwrap();
+    let sum = summarize(&r, &modes);
+    for m in &sum {
+        println!(
+            "{:>6}: {} of {} rolled, max tilt {:.1} deg, intervening {:.1}%",
+            m.mode.as_str(),
+            m.rollovers,
+            m.runs,
+            m.max_tilt_deg,
+            100.0 * m.intervention_fraction
+        );
+    }
+    assert!(
+        sum[0].rollovers >= 1,
+        "no unmonitored rollover: the scenario no longer tests anything"
+    );
+    assert!(
+        sum[1].intervention_fraction > 0.0,
+        "the monitor never intervened"
+    );
+    assert!(
+        sum[1].rollovers <= sum[0].rollovers,
+        "brake mode rolled more often than no monitor"
+    );
+    assert!(
+        sum[2].rollovers <= sum[0].rollovers,
+        "limit mode rolled more often than no monitor"
+    );
+}
+
+#[test]
+fn same_scenario_and_seed_give_bit_identical_results() {
+    let s = small_paper(2);
+    let modes = [MonitorChoice::Off, MonitorChoice::Brake];
+    let a = run_campaign(&s, &modes, 1, &|_, _| {}).unwrap();
+    let b = run_campaign(&s, &modes, 2, &|_, _| {}).unwrap();
+    for (x, y) in a.runs.iter().zip(&b.runs) {
+        assert_eq!((x.trial, x.mode), (y.trial, y.mode));
+        let (mut rx, mut ry) = (x.result.clone(), y.result.clone());
+        rx.wall_s = 0.0;
+        ry.wall_s = 0.0;
+        assert_eq!(
+            rx, ry,
+            "trial {} {:?} differs between runs",
+            x.trial, x.mode
+        );
+    }
+    // The trace of one trial, bit for bit.
+    let t = &s.trials[0];
+    let p = run_trial(&spec_for(&s, t, MonitorChoice::Brake, true)).unwrap();
+    let q = run_trial(&spec_for(&s, t, MonitorChoice::Brake, true)).unwrap();
+    assert_eq!(p.trace.len(), q.trace.len());
+    for (u, v) in p.trace.iter().zip(&q.trace) {
+        assert_eq!(
+            (u.x_m.to_bits(), u.y_m.to_bits(), u.tilt_deg.to_bits()),
+            (v.x_m.to_bits(), v.y_m.to_bits(), v.tilt_deg.to_bits())
+        );
+    }
+}
+
+/// Golden: the first trial's outcome, pinned. If a deliberate change to the
+/// physics or the monitor moves it, rerun with ROLLGUARD_PRINT_GOLDEN=1,
+/// check the new numbers make sense, and update them here.
+#[test]
+fn determinism_golden_of_the_first_paper_trial() {
+    let s = small_paper(1);
+    let r = run_trial(&spec_for(&s, &s.trials[0], MonitorChoice::Off, false)).unwrap();
+    let got = (
+        r.rolled,
+        format!("{:.6}", r.distance_m),
+        format!("{:.6}", r.max_tilt_deg),
+        r.physics_steps,
+    );
+    if std::env::var_os("ROLLGUARD_PRINT_GOLDEN").is_some() {
+        println!("golden: {got:?}");
+    }
+    let want = GOLDEN;
+    assert_eq!((got.0, got.1.as_str(), got.2.as_str(), got.3), want);
+}
+
+const GOLDEN: (bool, &str, &str, u64) = (false, "14.466613", "17.003801", 9940);
