@@ -7,6 +7,7 @@
 pub mod autonomy;
 pub mod campaign;
 pub mod controller;
+pub mod record;
 pub mod report;
 pub mod rng;
 pub mod scenario;

@@ -102,6 +102,10 @@ pub struct TracePoint {
     pub x_m: f64,
     /// Position across the slope, m.
     pub y_m: f64,
+    /// Height above the slope plane, m.
+    pub z_m: f64,
+    /// Chassis orientation (x, y, z, w) in the slope frame.
+    pub orientation: [f64; 4],
     /// Heading from the fall line, rad.
     pub yaw_rad: f64,
     /// True tilt from the slope normal, deg.
@@ -272,6 +276,8 @@ pub fn run_trial(spec: &TrialSpec) -> Result<TrialResult, TrialError> {
                 t_s: t,
                 x_m: truth.position_m[0],
                 y_m: truth.position_m[1],
+                z_m: truth.position_m[2],
+                orientation: truth.orientation,
                 yaw_rad: truth.yaw_rad,
                 tilt_deg: truth.tilt_rad.to_degrees(),
                 index_now: decision.map_or(f64::NAN, |d| d.index_now),

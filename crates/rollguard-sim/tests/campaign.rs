@@ -161,3 +161,31 @@ fn determinism_golden_of_the_first_paper_trial() {
 }
 
 const GOLDEN: (bool, &str, &str, u64) = (false, "14.466613", "17.003801", 9940);
+
+#[test]
+fn recorded_bag_reads_back_with_every_topic() {
+    let s = small_paper(1);
+    let r = run_trial(&spec_for(&s, &s.trials[0], MonitorChoice::Brake, true)).unwrap();
+    let dir = std::env::temp_dir().join(format!("rollguard-bag-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("trial.mcap");
+    let n = rollguard_sim::record::write_bag(&path, &r).unwrap();
+    let bytes = std::fs::read(&path).unwrap();
+    let mut counts = std::collections::BTreeMap::new();
+    let mut first_cmd = None;
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        *counts.entry(m.channel.topic.clone()).or_insert(0usize) += 1;
+        assert_eq!(m.channel.message_encoding, "cdr");
+        if m.channel.topic == "/cmd_vel_in" && first_cmd.is_none() {
+            first_cmd = Some(rollguard_bag::msgs::decode_twist_stamped(&m.data).unwrap());
+        }
+    }
+    std::fs::remove_dir_all(&dir).ok();
+    assert_eq!(counts.values().sum::<usize>(), n);
+    for t in rollguard_sim::record::TOPICS {
+        assert_eq!(counts.get(t).copied(), Some(r.trace.len()), "{t}");
+    }
+    let (_, frame, v, w) = first_cmd.unwrap();
+    assert_eq!((frame.as_str(), v, w), ("base_link", 1.0, 2.0));
+}

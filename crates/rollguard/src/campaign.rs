@@ -45,7 +45,15 @@ const SIM_HELP: &str = "\
 rollguard sim — run one trial of a scenario and print what happened
 
 USAGE:
-    rollguard sim [--scenario FILE] --trial K [--monitor MODE] [--json]
+    rollguard sim [--scenario FILE] --trial K [--monitor MODE] [--log run.mcap] [--json]
+
+OPTIONS:
+    --scenario FILE   scenario file [default: scenarios/paper-40deg.toml, built in]
+    --trial K         which trial (0-based, as in runs.csv)
+    --monitor MODE    off | paper | brake | limit [default: brake]
+    --log FILE        record the trial as a ROS 2 MCAP bag (/cmd_vel_in, /cmd_vel_out,
+                      /odom, /imu, /tf, /rollguard/state)
+    --json            one-line JSON instead of pretty JSON
 ";
 
 fn load_scenario(path: &Option<PathBuf>) -> Result<Scenario> {
@@ -240,6 +248,7 @@ pub fn run_sim(argv: Vec<OsString>) -> Result<()> {
     let mut p = lexopt::Parser::from_args(argv);
     let (mut scenario_path, mut trial, mut mode, mut as_json) =
         (None, None, MonitorChoice::Brake, false);
+    let mut log: Option<PathBuf> = None;
     while let Some(opt) = args::next(&mut p)? {
         let name = match &opt {
             Opt::Long(s) => s.clone(),
@@ -263,6 +272,7 @@ pub fn run_sim(argv: Vec<OsString>) -> Result<()> {
                 })?;
             }
             "json" => as_json = true,
+            "log" => log = Some(PathBuf::from(p.value()?)),
             "help" => {
                 print!("{SIM_HELP}");
                 return Ok(());
@@ -279,8 +289,13 @@ pub fn run_sim(argv: Vec<OsString>) -> Result<()> {
             scenario.trials.len()
         ))
     })?;
-    let r = run_trial(&spec_for(&scenario, t, mode, false))?;
+    let r = run_trial(&spec_for(&scenario, t, mode, log.is_some()))?;
+    let logged = match &log {
+        Some(path) => Some(rollguard_sim::record::write_bag(path, &r)?),
+        None => None,
+    };
     let obj = json!({
+        "log": log.as_ref().map(|p| p.display().to_string()), "log_messages": logged,
         "scenario": scenario.name, "trial": k, "monitor": mode.as_str(), "platform": t.platform_name,
         "slope_deg": t.physics.slope_rad.to_degrees(), "friction": t.physics.friction,
         "start_heading_deg": t.start_yaw_rad.to_degrees(), "program": t.program.kind(),

@@ -1,0 +1,131 @@
+//! MCAP bags with the `ros2` profile, as rosbag2 writes them.
+
+use std::collections::{BTreeMap, HashMap};
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::Path;
+
+use crate::msgs::MessageType;
+
+/// Why a bag could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum BagError {
+    /// The file could not be created or written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The path.
+        path: String,
+        /// The error.
+        source: std::io::Error,
+    },
+    /// The MCAP layer failed.
+    #[error("{path}: MCAP: {source}")]
+    Mcap {
+        /// The path.
+        path: String,
+        /// The error.
+        source: mcap::McapError,
+    },
+    /// A message for a topic that was never added.
+    #[error("{path}: no channel for topic `{topic}`")]
+    UnknownTopic {
+        /// The path.
+        path: String,
+        /// The topic.
+        topic: String,
+    },
+}
+
+/// A bag being written.
+pub struct BagWriter {
+    writer: mcap::Writer<BufWriter<File>>,
+    channels: HashMap<String, (u16, u32)>,
+    schemas: HashMap<&'static str, u16>,
+    path: String,
+}
+
+impl BagWriter {
+    /// Creates the file.
+    pub fn create(path: &Path) -> Result<Self, BagError> {
+        let p = path.display().to_string();
+        let file = File::create(path).map_err(|source| BagError::Io {
+            path: p.clone(),
+            source,
+        })?;
+        let writer = mcap::WriteOptions::new()
+            .profile("ros2")
+            .compression(None)
+            .create(BufWriter::new(file))
+            .map_err(|source| BagError::Mcap {
+                path: p.clone(),
+                source,
+            })?;
+        Ok(Self {
+            writer,
+            channels: HashMap::new(),
+            schemas: HashMap::new(),
+            path: p,
+        })
+    }
+
+    /// Adds a topic of the given type (CDR encoded).
+    pub fn add_topic(&mut self, topic: &str, ty: &MessageType) -> Result<(), BagError> {
+        let schema = match self.schemas.get(ty.name) {
+            Some(id) => *id,
+            None => {
+                let id = self
+                    .writer
+                    .add_schema(ty.name, "ros2msg", ty.definition.as_bytes())
+                    .map_err(|source| BagError::Mcap {
+                        path: self.path.clone(),
+                        source,
+                    })?;
+                self.schemas.insert(ty.name, id);
+                id
+            }
+        };
+        let ch = self
+            .writer
+            .add_channel(schema, topic, "cdr", &BTreeMap::new())
+            .map_err(|source| BagError::Mcap {
+                path: self.path.clone(),
+                source,
+            })?;
+        self.channels.insert(topic.to_string(), (ch, 0));
+        Ok(())
+    }
+
+    /// Writes one serialised message at `t_s` (log and publish time).
+    pub fn write(&mut self, topic: &str, t_s: f64, data: &[u8]) -> Result<(), BagError> {
+        let (id, seq) = self
+            .channels
+            .get_mut(topic)
+            .ok_or_else(|| BagError::UnknownTopic {
+                path: self.path.clone(),
+                topic: topic.to_string(),
+            })?;
+        *seq += 1;
+        let ns = (t_s.max(0.0) * 1e9).round() as u64;
+        let header = mcap::records::MessageHeader {
+            channel_id: *id,
+            sequence: *seq,
+            log_time: ns,
+            publish_time: ns,
+        };
+        self.writer
+            .write_to_known_channel(&header, data)
+            .map_err(|source| BagError::Mcap {
+                path: self.path.clone(),
+                source,
+            })
+    }
+
+    /// Writes the summary and closes the file.
+    pub fn finish(mut self) -> Result<(), BagError> {
+        self.writer.finish().map_err(|source| BagError::Mcap {
+            path: self.path.clone(),
+            source,
+        })?;
+        Ok(())
+    }
+}

@@ -1,0 +1,316 @@
+//! The ROS 2 messages rollguard writes, their `ros2msg` schema text (as
+//! rosbag2 stores it in MCAP: the type, then each dependency after a line of
+//! 80 `=` and `MSG: pkg/Type`), and their CDR encoders.
+
+use crate::cdr::{CdrError, CdrReader, CdrWriter};
+
+const SEP: &str =
+    "================================================================================\n";
+
+const TIME: &str = "MSG: builtin_interfaces/Time\nint32 sec\nuint32 nanosec\n";
+const HEADER: &str = "MSG: std_msgs/Header\nbuiltin_interfaces/Time stamp\nstring frame_id\n";
+const VECTOR3: &str = "MSG: geometry_msgs/Vector3\nfloat64 x\nfloat64 y\nfloat64 z\n";
+const POINT: &str = "MSG: geometry_msgs/Point\nfloat64 x\nfloat64 y\nfloat64 z\n";
+const QUATERNION: &str =
+    "MSG: geometry_msgs/Quaternion\nfloat64 x 0\nfloat64 y 0\nfloat64 z 0\nfloat64 w 1\n";
+const TWIST: &str =
+    "MSG: geometry_msgs/Twist\ngeometry_msgs/Vector3 linear\ngeometry_msgs/Vector3 angular\n";
+const POSE: &str =
+    "MSG: geometry_msgs/Pose\ngeometry_msgs/Point position\ngeometry_msgs/Quaternion orientation\n";
+const POSE_COV: &str =
+    "MSG: geometry_msgs/PoseWithCovariance\ngeometry_msgs/Pose pose\nfloat64[36] covariance\n";
+const TWIST_COV: &str =
+    "MSG: geometry_msgs/TwistWithCovariance\ngeometry_msgs/Twist twist\nfloat64[36] covariance\n";
+const TRANSFORM: &str = "MSG: geometry_msgs/Transform\ngeometry_msgs/Vector3 translation\ngeometry_msgs/Quaternion rotation\n";
+const TRANSFORM_STAMPED: &str =
+    "MSG: geometry_msgs/TransformStamped\nstd_msgs/Header header\nstring child_frame_id\ngeometry_msgs/Transform transform\n";
+
+fn schema(main: &str, deps: &[&str]) -> String {
+    let mut s = main.to_string();
+    for d in deps {
+        s.push_str(SEP);
+        s.push_str(d);
+    }
+    s
+}
+
+/// A message type: its ROS 2 name and its schema text.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct MessageType {
+    /// e.g. `geometry_msgs/msg/TwistStamped`.
+    pub name: &'static str,
+    /// The `ros2msg` definition with dependencies.
+    pub definition: String,
+}
+
+/// `geometry_msgs/msg/TwistStamped`.
+pub fn twist_stamped_type() -> MessageType {
+    MessageType {
+        name: "geometry_msgs/msg/TwistStamped",
+        definition: schema(
+            "std_msgs/Header header\ngeometry_msgs/Twist twist\n",
+            &[HEADER, TIME, TWIST, VECTOR3],
+        ),
+    }
+}
+
+/// `geometry_msgs/msg/Twist`.
+pub fn twist_type() -> MessageType {
+    MessageType {
+        name: "geometry_msgs/msg/Twist",
+        definition: schema(
+            "geometry_msgs/Vector3 linear\ngeometry_msgs/Vector3 angular\n",
+            &[VECTOR3],
+        ),
+    }
+}
+
+/// `nav_msgs/msg/Odometry`.
+pub fn odometry_type() -> MessageType {
+    MessageType {
+        name: "nav_msgs/msg/Odometry",
+        definition: schema(
+            "std_msgs/Header header\nstring child_frame_id\ngeometry_msgs/PoseWithCovariance pose\ngeometry_msgs/TwistWithCovariance twist\n",
+            &[HEADER, TIME, POSE_COV, POSE, POINT, QUATERNION, TWIST_COV, TWIST, VECTOR3],
+        ),
+    }
+}
+
+/// `sensor_msgs/msg/Imu`.
+pub fn imu_type() -> MessageType {
+    MessageType {
+        name: "sensor_msgs/msg/Imu",
+        definition: schema(
+            "std_msgs/Header header\ngeometry_msgs/Quaternion orientation\nfloat64[9] orientation_covariance\ngeometry_msgs/Vector3 angular_velocity\nfloat64[9] angular_velocity_covariance\ngeometry_msgs/Vector3 linear_acceleration\nfloat64[9] linear_acceleration_covariance\n",
+            &[HEADER, TIME, QUATERNION, VECTOR3],
+        ),
+    }
+}
+
+/// `tf2_msgs/msg/TFMessage`.
+pub fn tf_type() -> MessageType {
+    MessageType {
+        name: "tf2_msgs/msg/TFMessage",
+        definition: schema(
+            "geometry_msgs/TransformStamped[] transforms\n",
+            &[
+                TRANSFORM_STAMPED,
+                HEADER,
+                TIME,
+                TRANSFORM,
+                VECTOR3,
+                QUATERNION,
+            ],
+        ),
+    }
+}
+
+/// `rollguard_msgs/msg/MonitorState`: one monitor decision.
+pub fn monitor_state_type() -> MessageType {
+    MessageType {
+        name: "rollguard_msgs/msg/MonitorState",
+        definition: schema(
+            "std_msgs/Header header\nstring safety_class\nstring action\nfloat64 limit_scale\nfloat64 peak_index\nstring peak_side\nfloat64 output_peak_index\nfloat64 index_now\nfloat64 margin\nfloat64 time_to_limit_s\nstring reason_code\nstring reason\ngeometry_msgs/Twist command_in\ngeometry_msgs/Twist command_out\n",
+            &[HEADER, TIME, TWIST, VECTOR3],
+        ),
+    }
+}
+
+/// A ROS time stamp from seconds.
+pub fn stamp(t_s: f64) -> (i32, u32) {
+    let sec = t_s.floor();
+    let nanosec = ((t_s - sec) * 1e9).round().min(999_999_999.0);
+    (sec as i32, nanosec as u32)
+}
+
+fn header(w: &mut CdrWriter, t_s: f64, frame_id: &str) {
+    let (sec, nanosec) = stamp(t_s);
+    w.i32(sec).u32(nanosec).string(frame_id);
+}
+
+fn vector3(w: &mut CdrWriter, v: [f64; 3]) {
+    w.f64(v[0]).f64(v[1]).f64(v[2]);
+}
+
+fn quaternion(w: &mut CdrWriter, q: [f64; 4]) {
+    w.f64(q[0]).f64(q[1]).f64(q[2]).f64(q[3]);
+}
+
+fn twist(w: &mut CdrWriter, v_mps: f64, w_radps: f64) {
+    vector3(w, [v_mps, 0.0, 0.0]);
+    vector3(w, [0.0, 0.0, w_radps]);
+}
+
+fn zeros(w: &mut CdrWriter, n: usize) {
+    for _ in 0..n {
+        w.f64(0.0);
+    }
+}
+
+/// A planar TwistStamped (linear.x, angular.z).
+pub fn encode_twist_stamped(t_s: f64, frame_id: &str, v_mps: f64, w_radps: f64) -> Vec<u8> {
+    let mut w = CdrWriter::new();
+    header(&mut w, t_s, frame_id);
+    twist(&mut w, v_mps, w_radps);
+    w.finish()
+}
+
+/// A planar Twist.
+pub fn encode_twist(v_mps: f64, w_radps: f64) -> Vec<u8> {
+    let mut w = CdrWriter::new();
+    twist(&mut w, v_mps, w_radps);
+    w.finish()
+}
+
+/// Odometry: pose (position, orientation) and planar twist in the child frame.
+pub fn encode_odometry(
+    t_s: f64,
+    frame_id: &str,
+    child: &str,
+    position: [f64; 3],
+    orientation: [f64; 4],
+    v_mps: f64,
+    w_radps: f64,
+) -> Vec<u8> {
+    let mut w = CdrWriter::new();
+    header(&mut w, t_s, frame_id);
+    w.string(child);
+    vector3(&mut w, position);
+    quaternion(&mut w, orientation);
+    zeros(&mut w, 36);
+    twist(&mut w, v_mps, w_radps);
+    zeros(&mut w, 36);
+    w.finish()
+}
+
+/// An IMU reading (covariances zero = unknown, per sensor_msgs/Imu).
+pub fn encode_imu(
+    t_s: f64,
+    frame_id: &str,
+    orientation: [f64; 4],
+    angular_velocity: [f64; 3],
+    linear_acceleration: [f64; 3],
+) -> Vec<u8> {
+    let mut w = CdrWriter::new();
+    header(&mut w, t_s, frame_id);
+    quaternion(&mut w, orientation);
+    zeros(&mut w, 9);
+    vector3(&mut w, angular_velocity);
+    zeros(&mut w, 9);
+    vector3(&mut w, linear_acceleration);
+    zeros(&mut w, 9);
+    w.finish()
+}
+
+/// A TFMessage with one transform.
+pub fn encode_tf(
+    t_s: f64,
+    frame_id: &str,
+    child: &str,
+    translation: [f64; 3],
+    rotation: [f64; 4],
+) -> Vec<u8> {
+    let mut w = CdrWriter::new();
+    w.u32(1);
+    header(&mut w, t_s, frame_id);
+    w.string(child);
+    vector3(&mut w, translation);
+    quaternion(&mut w, rotation);
+    w.finish()
+}
+
+/// The fields of a MonitorState.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MonitorState<'a> {
+    /// Safety class name.
+    pub safety_class: &'a str,
+    /// Action name.
+    pub action: &'a str,
+    /// Kept fraction.
+    pub limit_scale: f64,
+    /// Peak predicted index of the proposed command.
+    pub peak_index: f64,
+    /// Its side.
+    pub peak_side: &'a str,
+    /// Peak of the output command.
+    pub output_peak_index: f64,
+    /// Index now.
+    pub index_now: f64,
+    /// Limit minus peak.
+    pub margin: f64,
+    /// Time to the limit, s (NaN: never within the horizon).
+    pub time_to_limit_s: f64,
+    /// Machine-readable reason.
+    pub reason_code: &'a str,
+    /// Reason in words.
+    pub reason: &'a str,
+    /// Proposed command (v, w).
+    pub command_in: (f64, f64),
+    /// Output command (v, w).
+    pub command_out: (f64, f64),
+}
+
+/// Encodes a MonitorState.
+pub fn encode_monitor_state(t_s: f64, s: &MonitorState<'_>) -> Vec<u8> {
+    let mut w = CdrWriter::new();
+    header(&mut w, t_s, "base_link");
+    w.string(s.safety_class)
+        .string(s.action)
+        .f64(s.limit_scale)
+        .f64(s.peak_index)
+        .string(s.peak_side);
+    w.f64(s.output_peak_index)
+        .f64(s.index_now)
+        .f64(s.margin)
+        .f64(s.time_to_limit_s);
+    w.string(s.reason_code).string(s.reason);
+    twist(&mut w, s.command_in.0, s.command_in.1);
+    twist(&mut w, s.command_out.0, s.command_out.1);
+    w.finish()
+}
+
+/// Decodes a TwistStamped's (stamp s, frame, v, w).
+pub fn decode_twist_stamped(buf: &[u8]) -> Result<(f64, String, f64, f64), CdrError> {
+    let mut r = CdrReader::new(buf)?;
+    let sec = r.i32()?;
+    let nanosec = r.u32()?;
+    let frame = r.string()?;
+    let v = r.f64()?;
+    r.f64()?;
+    r.f64()?;
+    r.f64()?;
+    r.f64()?;
+    let w = r.f64()?;
+    Ok((f64::from(sec) + f64::from(nanosec) * 1e-9, frame, v, w))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn twist_stamped_round_trips() {
+        let b = encode_twist_stamped(12.25, "base_link", 0.5, -1.25);
+        let (t, f, v, w) = decode_twist_stamped(&b).unwrap();
+        assert_eq!((t, f.as_str(), v, w), (12.25, "base_link", 0.5, -1.25));
+    }
+
+    #[test]
+    fn schemas_name_every_dependency_once() {
+        let d = odometry_type().definition;
+        for dep in [
+            "MSG: std_msgs/Header",
+            "MSG: builtin_interfaces/Time",
+            "MSG: geometry_msgs/Quaternion",
+            "MSG: geometry_msgs/Vector3",
+        ] {
+            assert_eq!(d.matches(dep).count(), 1, "{dep}");
+        }
+    }
+
+    #[test]
+    fn stamps_split_seconds_and_nanoseconds() {
+        assert_eq!(stamp(3.5), (3, 500_000_000));
+        assert_eq!(stamp(0.0), (0, 0));
+    }
+}
