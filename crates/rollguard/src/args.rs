@@ -30,6 +30,16 @@ impl Opt {
     }
 }
 
+/// The option's long name (`-h` counts as `help`); anything else is an
+/// unexpected argument.
+pub fn long_name(opt: &Opt) -> Result<String> {
+    match opt {
+        Opt::Long(s) => Ok(s.clone()),
+        Opt::Short('h') => Ok("help".into()),
+        _ => Err(opt.unexpected()),
+    }
+}
+
 /// The next token, owned.
 pub fn next(p: &mut lexopt::Parser) -> Result<Option<Opt>> {
     Ok(p.next()?.map(|a| match a {

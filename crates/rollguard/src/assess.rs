@@ -6,7 +6,7 @@ use anyhow::Result;
 use rollguard_core::{Attitude, MeasuredState, Monitor, Twist};
 use serde_json::json;
 
-use crate::args::{self, Opt};
+use crate::args;
 use crate::output::{decision_json, num};
 use crate::settings_args::SettingsArgs;
 use crate::UsageError;
@@ -68,11 +68,8 @@ fn parse(args: Vec<OsString>) -> Result<Option<Args>> {
         if out.settings.parse(&opt, &mut p)? {
             continue;
         }
-        let name = match &opt {
-            Opt::Long(s) => s.as_str(),
-            Opt::Short('h') => "help",
-            _ => return Err(opt.unexpected()),
-        };
+        let name = args::long_name(&opt)?;
+        let name = name.as_str();
         match name {
             "slope-deg" => slope = Some(args::number(&mut p, name)?),
             "heading-deg" => heading = Some(args::number(&mut p, name)?),

@@ -12,7 +12,7 @@ use rollguard_sim::scenario::Scenario;
 use rollguard_sim::trial::{run_trial, MonitorChoice};
 use serde_json::json;
 
-use crate::args::{self, Opt};
+use crate::args;
 use crate::UsageError;
 
 /// The default scenario, compiled in so `rollguard campaign` works anywhere.
@@ -99,11 +99,7 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
     let (mut scenario_path, mut modes, mut trials, mut jobs, mut out, mut as_json) =
         (None, MonitorChoice::ALL.to_vec(), None, None, None, false);
     while let Some(opt) = args::next(&mut p)? {
-        let name = match &opt {
-            Opt::Long(s) => s.clone(),
-            Opt::Short('h') => "help".into(),
-            _ => return Err(opt.unexpected()),
-        };
+        let name = args::long_name(&opt)?;
         match name.as_str() {
             "scenario" => scenario_path = Some(PathBuf::from(p.value()?)),
             "monitor" => modes = parse_modes(&args::string(&mut p, "monitor")?)?,
@@ -250,11 +246,7 @@ pub fn run_sim(argv: Vec<OsString>) -> Result<()> {
         (None, None, MonitorChoice::Brake, false);
     let mut log: Option<PathBuf> = None;
     while let Some(opt) = args::next(&mut p)? {
-        let name = match &opt {
-            Opt::Long(s) => s.clone(),
-            Opt::Short('h') => "help".into(),
-            _ => return Err(opt.unexpected()),
-        };
+        let name = args::long_name(&opt)?;
         match name.as_str() {
             "scenario" => scenario_path = Some(PathBuf::from(p.value()?)),
             "trial" => {

@@ -115,52 +115,35 @@ fn non_finite_input_is_a_verdict_not_an_error() {
     assert_eq!(j["reason_code"], "non_finite_input");
 }
 
-#[test]
-fn bad_arguments_and_bad_files_exit_2() {
-    let (code, _, err) = rollguard(&[
+/// `assess` with a harmless plane and the given extra options.
+fn assess_with(extra: &[&str]) -> (i32, String, String) {
+    let mut all = vec![
         "assess",
         "--slope-deg",
-        "x",
+        "1",
         "--heading-deg",
         "0",
         "--v",
         "0",
         "--w",
         "0",
-    ]);
+    ];
+    all.extend_from_slice(extra);
+    rollguard(&all)
+}
+
+#[test]
+fn bad_arguments_and_bad_files_exit_2() {
+    let (code, _, err) = assess_with(&["--slope-deg", "x"]);
     assert_eq!(code, 2);
     assert!(err.contains("--slope-deg"), "{err}");
     let (code, _, err) = rollguard(&["assess", "--slope-deg", "1"]);
     assert_eq!(code, 2);
     assert!(err.contains("--heading-deg"), "{err}");
-    let (code, _, err) = rollguard(&[
-        "assess",
-        "--platform",
-        "nosuch",
-        "--slope-deg",
-        "1",
-        "--heading-deg",
-        "0",
-        "--v",
-        "0",
-        "--w",
-        "0",
-    ]);
+    let (code, _, err) = assess_with(&["--platform", "nosuch"]);
     assert_eq!(code, 2);
     assert!(err.contains("nosuch"), "{err}");
-    let (code, _, _) = rollguard(&[
-        "assess",
-        "--mode",
-        "gentle",
-        "--slope-deg",
-        "1",
-        "--heading-deg",
-        "0",
-        "--v",
-        "0",
-        "--w",
-        "0",
-    ]);
+    let (code, _, _) = assess_with(&["--mode", "gentle"]);
     assert_eq!(code, 2);
     let (code, _, _) = rollguard(&["frobnicate"]);
     assert_eq!(code, 2);
@@ -170,19 +153,7 @@ fn bad_arguments_and_bad_files_exit_2() {
     let husky = include_str!("../../../platforms/husky.toml")
         .replace("cg_height_m = 0.1888", "cg_height_m = -1");
     std::fs::write(&bad, husky).unwrap();
-    let (code, _, err) = rollguard(&[
-        "assess",
-        "--platform",
-        bad.to_str().unwrap(),
-        "--slope-deg",
-        "1",
-        "--heading-deg",
-        "0",
-        "--v",
-        "0",
-        "--w",
-        "0",
-    ]);
+    let (code, _, err) = assess_with(&["--platform", bad.to_str().unwrap()]);
     assert_eq!(code, 2);
     assert!(
         err.contains("mass.cg_height_m") && err.contains("-1"),
@@ -190,20 +161,17 @@ fn bad_arguments_and_bad_files_exit_2() {
     );
     let cfg = dir.join("monitor.toml");
     std::fs::write(&cfg, "[monitor]\nrho_max = 3\n").unwrap();
-    let (code, _, err) = rollguard(&[
-        "assess",
-        "--config",
-        cfg.to_str().unwrap(),
-        "--slope-deg",
-        "1",
-        "--heading-deg",
-        "0",
-        "--v",
-        "0",
-        "--w",
-        "0",
-    ]);
+    let (code, _, err) = assess_with(&["--config", cfg.to_str().unwrap()]);
     assert_eq!(code, 2);
     assert!(err.contains("monitor.rho_max"), "{err}");
+    let (code, _, err) = rollguard(&["campaign", "--trials", "0"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("--trials"), "{err}");
+    let (code, _, err) = rollguard(&["campaign", "--monitor", "gentle"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("gentle"), "{err}");
+    let (code, _, err) = rollguard(&["sim", "--trial", "100000"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("out of range"), "{err}");
     std::fs::remove_dir_all(&dir).ok();
 }
