@@ -7,4 +7,7 @@
 #![deny(clippy::unwrap_used, clippy::expect_used)]
 #![cfg_attr(test, allow(clippy::unwrap_used))]
 
+pub mod fit;
+pub mod log;
+pub mod pipeline;
 pub mod savgol;

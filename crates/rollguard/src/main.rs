@@ -8,6 +8,7 @@
 
 mod args;
 mod assess;
+mod calibrate;
 mod campaign;
 mod output;
 mod settings_args;
@@ -23,6 +24,7 @@ USAGE:
 COMMANDS:
     campaign  Run a scenario's simulated trials in every monitor mode (the main job)
     sim       Run one simulated trial
+    calibrate Fit beta and the error envelope from logs (partial; see --help)
     assess    Evaluate one monitor decision on a plane (see `rollguard assess --help`)
     help      Print this message
 
@@ -55,6 +57,7 @@ fn main() -> ExitCode {
     let result = match command.to_str() {
         Some("assess") => assess::run(rest),
         Some("campaign") => campaign::run(rest),
+        Some("calibrate") => calibrate::run(rest),
         Some("sim") => campaign::run_sim(rest),
         Some("help" | "--help" | "-h") => {
             print!("{USAGE}");

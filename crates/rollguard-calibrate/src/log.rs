@@ -1,0 +1,178 @@
+//! Logs as calibration reads them: time, command, wheel speeds and a
+//! ground-truth pose, from CSV through a column mapping. The mapping for the
+//! Norlab DRIVE logs in `shared/data/husky-drive/` ships as [`ColumnMap::DRIVE`].
+
+use std::collections::HashMap;
+
+/// Which CSV column holds what.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ColumnMap {
+    /// Time stamp column.
+    pub time: &'static str,
+    /// Seconds per unit of the time column.
+    pub time_unit_s: f64,
+    /// Commanded speed, m/s.
+    pub cmd_v: &'static str,
+    /// Commanded turn rate, rad/s (REP-103).
+    pub cmd_w: &'static str,
+    /// Left wheel speed, rad/s of the wheel.
+    pub wheel_left: &'static str,
+    /// Right wheel speed, rad/s of the wheel.
+    pub wheel_right: &'static str,
+    /// Ground-truth orientation quaternion x, y, z, w.
+    pub quat: [&'static str; 4],
+    /// Column that increments when a new ground-truth pose arrived (poses
+    /// are held in between), if any.
+    pub pose_index: Option<&'static str>,
+    /// Step segmentation: the state column and the value marking a step.
+    pub step_state: Option<(&'static str, &'static str)>,
+    /// Step number column.
+    pub step_id: Option<&'static str>,
+}
+
+impl ColumnMap {
+    /// Norlab DRIVE (`t_ns` in nanoseconds, ICP poses at ~10 Hz held at
+    /// 20 Hz, steps where `calib_state == "calib"`).
+    pub const DRIVE: Self = Self {
+        time: "t_ns",
+        time_unit_s: 1e-9,
+        cmd_v: "cmd_vel_x",
+        cmd_w: "cmd_vel_omega",
+        wheel_left: "meas_left_vel",
+        wheel_right: "meas_right_vel",
+        quat: ["icp_quat_x", "icp_quat_y", "icp_quat_z", "icp_quat_w"],
+        pose_index: Some("icp_index"),
+        step_state: Some(("calib_state", "calib")),
+        step_id: Some("calib_step"),
+    };
+}
+
+/// One row.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Row {
+    /// Time, s.
+    pub t_s: f64,
+    /// Commanded (v, w).
+    pub cmd: (f64, f64),
+    /// Wheel speeds (left, right), rad/s.
+    pub wheels_radps: (f64, f64),
+    /// Ground-truth yaw, rad (unwrapped later).
+    pub yaw_rad: f64,
+    /// Ground-truth pose counter.
+    pub pose_index: Option<i64>,
+    /// Step number while a step runs.
+    pub step: Option<i64>,
+}
+
+/// Why a log could not be read.
+#[derive(Debug, thiserror::Error)]
+pub enum LogError {
+    /// Unreadable file.
+    #[error("cannot read `{path}`: {source}")]
+    Read {
+        /// Path.
+        path: String,
+        /// Error.
+        source: std::io::Error,
+    },
+    /// A required column is missing.
+    #[error("`{path}`: no column `{column}` (header has: {header})")]
+    MissingColumn {
+        /// Path.
+        path: String,
+        /// The column.
+        column: String,
+        /// The header found.
+        header: String,
+    },
+    /// A cell is not a number.
+    #[error("`{path}` line {line}, column `{column}`: expected a number, found `{found}`")]
+    BadNumber {
+        /// Path.
+        path: String,
+        /// 1-based line.
+        line: usize,
+        /// Column.
+        column: String,
+        /// The text.
+        found: String,
+    },
+}
+
+/// Reads a CSV log.
+pub fn read_csv(path: &str, text: &str, map: &ColumnMap) -> Result<Vec<Row>, LogError> {
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines
+        .next()
+        .unwrap_or("")
+        .split(',')
+        .map(str::trim)
+        .collect();
+    let index: HashMap<&str, usize> = header.iter().enumerate().map(|(i, h)| (*h, i)).collect();
+    let col = |name: &str| -> Result<usize, LogError> {
+        index
+            .get(name)
+            .copied()
+            .ok_or_else(|| LogError::MissingColumn {
+                path: path.into(),
+                column: name.into(),
+                header: header.join(","),
+            })
+    };
+    let (ct, cv, cw, cl, cr) = (
+        col(map.time)?,
+        col(map.cmd_v)?,
+        col(map.cmd_w)?,
+        col(map.wheel_left)?,
+        col(map.wheel_right)?,
+    );
+    let cq = [
+        col(map.quat[0])?,
+        col(map.quat[1])?,
+        col(map.quat[2])?,
+        col(map.quat[3])?,
+    ];
+    let cpi = map.pose_index.map(col).transpose()?;
+    let cstate = map
+        .step_state
+        .map(|(c, v)| col(c).map(|i| (i, v)))
+        .transpose()?;
+    let cstep = map.step_id.map(col).transpose()?;
+    let mut rows = Vec::new();
+    for (n, line) in lines.enumerate() {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let cells: Vec<&str> = line.split(',').collect();
+        let num = |i: usize| -> Result<f64, LogError> {
+            let s = cells.get(i).copied().unwrap_or("").trim();
+            s.parse::<f64>().map_err(|_| LogError::BadNumber {
+                path: path.into(),
+                line: n + 2,
+                column: header.get(i).copied().unwrap_or("?").into(),
+                found: s.into(),
+            })
+        };
+        let t_raw = num(ct)?;
+        let q = [num(cq[0])?, num(cq[1])?, num(cq[2])?, num(cq[3])?];
+        let yaw =
+            (2.0 * (q[3] * q[2] + q[0] * q[1])).atan2(1.0 - 2.0 * (q[1] * q[1] + q[2] * q[2]));
+        let in_step = match cstate {
+            Some((i, v)) => cells.get(i).map(|s| s.trim()) == Some(v),
+            None => true,
+        };
+        rows.push(Row {
+            t_s: t_raw * map.time_unit_s,
+            cmd: (num(cv)?, num(cw)?),
+            wheels_radps: (num(cl)?, num(cr)?),
+            yaw_rad: yaw,
+            pose_index: cpi.map(num).transpose()?.map(|x| x as i64),
+            step: if in_step {
+                cstep.map(num).transpose()?.map(|x| x as i64)
+            } else {
+                None
+            },
+        });
+    }
+    Ok(rows)
+}

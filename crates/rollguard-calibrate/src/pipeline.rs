@@ -1,0 +1,265 @@
+//! The whole calibration: logs in, fitted numbers and a platform file out.
+
+use rollguard_core::model::VelocityController;
+use rollguard_core::{Platform, Twist};
+
+use crate::fit::{coverage, fit_beta, fit_envelope, step_error, steps, Envelope, Step};
+use crate::log::Row;
+use crate::savgol::SavGolError;
+
+/// Calibration options.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Options {
+    /// Wheel radius of the logged robot, m (DRIVE's config: 0.15875).
+    pub wheel_radius_m: f64,
+    /// Savitzky–Golay window on the ground-truth yaw, samples (odd).
+    pub window: usize,
+    /// Transient dropped at the start of each step, s.
+    pub skip_s: f64,
+    /// Per-step error statistic: 1 = the paper's maximum, else a quantile.
+    pub quantile: f64,
+    /// Multiplier on the fitted envelope.
+    pub safety_factor: f64,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Self {
+            wheel_radius_m: 0.15875,
+            window: 7,
+            skip_s: 1.0,
+            quantile: 1.0,
+            safety_factor: 1.0,
+        }
+    }
+}
+
+/// How well one predictor of the turn rate does.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PredictorScore {
+    /// RMS of ω_meas − ω_pred over all kept points, rad/s.
+    pub rms_radps: f64,
+    /// Largest |ω_meas − ω_pred|, rad/s.
+    pub max_radps: f64,
+}
+
+/// Per-step table rows (the paper's Tables 2 and 3).
+#[derive(Clone, Debug, PartialEq)]
+pub struct StepReport {
+    /// Step id.
+    pub id: i64,
+    /// Commanded (v, w).
+    pub cmd: (f64, f64),
+    /// Mean measured turn rate, rad/s.
+    pub mean_measured: f64,
+    /// Mean model-predicted turn rate, rad/s.
+    pub mean_model: f64,
+    /// Mean kinematic (Eq. 1 on measured wheels) turn rate, rad/s.
+    pub mean_kinematic: f64,
+    /// MSE of the model, (rad/s)².
+    pub mse_model: f64,
+    /// Max point-wise |error| of the model, rad/s.
+    pub max_model: f64,
+}
+
+/// Everything calibration found.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Calibration {
+    /// β from in-place steps: (β, RMS residual rad/s, R²).
+    pub beta_in_place: Option<(f64, f64, f64)>,
+    /// β from all turning steps.
+    pub beta_all: Option<(f64, f64, f64)>,
+    /// β used for the predictions and the fitted file.
+    pub beta_m: f64,
+    /// The envelope on all steps.
+    pub envelope: Envelope,
+    /// Held-out coverage: fit on even steps, test on odd, and back; mean.
+    pub heldout_coverage: f64,
+    /// Scores of the three predictors.
+    pub command: PredictorScore,
+    /// Eq. 1 on the measured wheel speeds.
+    pub kinematic: PredictorScore,
+    /// The monitor's model from the command (its steady state: the
+    /// platform controller's saturated target).
+    pub model: PredictorScore,
+    /// Per-step rows.
+    pub steps: Vec<StepReport>,
+    /// Steps found.
+    pub step_count: usize,
+}
+
+/// Why calibration failed.
+#[derive(Debug, thiserror::Error)]
+pub enum CalibrationError {
+    /// The filter rejected its settings or a step.
+    #[error("smoothing: {0}")]
+    SavGol(#[from] SavGolError),
+    /// Not enough steps to fit.
+    #[error("found {0} usable steps; need at least 4 with turning")]
+    TooFewSteps(usize),
+}
+
+fn score(pairs: impl Iterator<Item = (f64, f64)>) -> PredictorScore {
+    let (mut ss, mut mx, mut n) = (0.0, 0.0f64, 0usize);
+    for (m, p) in pairs {
+        ss += (m - p).powi(2);
+        mx = mx.max((m - p).abs());
+        n += 1;
+    }
+    PredictorScore {
+        rms_radps: (ss / n.max(1) as f64).sqrt(),
+        max_radps: mx,
+    }
+}
+
+/// Runs the calibration of `base` on `rows`.
+pub fn calibrate(
+    rows: &[Row],
+    base: &Platform,
+    opt: &Options,
+) -> Result<Calibration, CalibrationError> {
+    let all = steps(rows, opt.wheel_radius_m, opt.window, opt.skip_s)?;
+    let turning: Vec<&Step> = all.iter().filter(|s| s.cmd.1.abs() >= 0.1).collect();
+    if turning.len() < 4 {
+        return Err(CalibrationError::TooFewSteps(turning.len()));
+    }
+    let in_place: Vec<&Step> = turning
+        .iter()
+        .copied()
+        .filter(|s| s.cmd.0.abs() <= 0.1)
+        .collect();
+    let beta_in_place = fit_beta(in_place.iter().copied());
+    let beta_all = fit_beta(turning.iter().copied());
+    let beta_m = beta_in_place
+        .or(beta_all)
+        .map_or(base.kinematics.beta_m, |b| b.0);
+    let mut platform = *base;
+    platform.kinematics.beta_m = beta_m;
+    let controller = VelocityController::new(&platform, 0.01);
+    let model_w = |cmd: (f64, f64)| controller.target(Twist::new(cmd.0, cmd.1)).w_radps;
+
+    let step_reports: Vec<StepReport> = all
+        .iter()
+        .map(|s| {
+            let pm = model_w(s.cmd);
+            let n = s.w_measured.len().max(1) as f64;
+            let mse = s.w_measured.iter().map(|w| (w - pm).powi(2)).sum::<f64>() / n;
+            StepReport {
+                id: s.id,
+                cmd: s.cmd,
+                mean_measured: s.w_measured.iter().sum::<f64>() / n,
+                mean_model: pm,
+                mean_kinematic: s.du_mps.iter().map(|d| d / beta_m).sum::<f64>() / n,
+                mse_model: mse,
+                max_model: s
+                    .w_measured
+                    .iter()
+                    .map(|w| (w - pm).abs())
+                    .fold(0.0, f64::max),
+            }
+        })
+        .collect();
+    let pts = |ss: &[&Step]| -> Vec<(f64, f64)> {
+        ss.iter()
+            .map(|s| {
+                (
+                    s.cmd.1.abs(),
+                    step_error(
+                        &s.w_measured,
+                        &vec![model_w(s.cmd); s.w_measured.len()],
+                        opt.quantile,
+                    ),
+                )
+            })
+            .collect()
+    };
+    let everything: Vec<&Step> = all.iter().collect();
+    let w_max = base.limits.w_max_radps;
+    let envelope = fit_envelope(pts(&everything), opt.safety_factor, w_max)
+        .ok_or(CalibrationError::TooFewSteps(all.len()))?;
+    // Held-out coverage, both halves.
+    let (even, odd): (Vec<&Step>, Vec<&Step>) = {
+        let mut e = Vec::new();
+        let mut o = Vec::new();
+        for (i, s) in all.iter().enumerate() {
+            if i % 2 == 0 {
+                e.push(s);
+            } else {
+                o.push(s);
+            }
+        }
+        (e, o)
+    };
+    let errs = |ss: &[&Step]| -> Vec<(f64, Vec<f64>)> {
+        ss.iter()
+            .map(|s| {
+                (
+                    s.cmd.1.abs(),
+                    s.w_measured
+                        .iter()
+                        .map(|w| (w - model_w(s.cmd)).abs())
+                        .collect(),
+                )
+            })
+            .collect()
+    };
+    let mut cov = Vec::new();
+    for (fit_on, test_on) in [(&even, &odd), (&odd, &even)] {
+        if let Some(e) = fit_envelope(pts(fit_on), opt.safety_factor, w_max) {
+            cov.push(coverage(e.coefficients, &errs(test_on)));
+        }
+    }
+    let heldout_coverage = if cov.is_empty() {
+        f64::NAN
+    } else {
+        cov.iter().sum::<f64>() / cov.len() as f64
+    };
+    let flat = |f: &dyn Fn(&Step, usize) -> f64| -> Vec<(f64, f64)> {
+        all.iter()
+            .flat_map(|s| (0..s.w_measured.len()).map(move |k| (s.w_measured[k], f(s, k))))
+            .collect()
+    };
+    Ok(Calibration {
+        beta_in_place,
+        beta_all,
+        beta_m,
+        envelope,
+        heldout_coverage,
+        command: score(flat(&|s, _| s.cmd.1).into_iter()),
+        kinematic: score(flat(&|s, k| s.du_mps[k] / beta_m).into_iter()),
+        model: score(flat(&|s, _| model_w(s.cmd)).into_iter()),
+        steps: step_reports,
+        step_count: all.len(),
+    })
+}
+
+/// The base platform file's text with the fitted values written in (the
+/// comments and every other value kept) and a provenance header.
+pub fn fitted_platform_text(base_text: &str, c: &Calibration, provenance: &str) -> String {
+    let e = c.envelope.coefficients;
+    let mut out = format!(
+        "# Fitted by `rollguard calibrate` from {provenance}.\n# beta_m and turn_rate_vs_w are fitted (model RMS {:.4} rad/s, held-out coverage {:.3});\n# turn_rate_vs_v is zeroed because the fitted envelope already covers the data in |w_c|.\n",
+        c.model.rms_radps, c.heldout_coverage
+    );
+    for line in base_text.lines() {
+        let key = line.split('=').next().unwrap_or("").trim();
+        let replaced = match key {
+            "beta_m" => Some(format!(
+                "beta_m = {:.6}  # fitted: in-place steps, m",
+                c.beta_m
+            )),
+            "turn_rate_vs_w" => Some(format!(
+                "turn_rate_vs_w = [{:.6}, {:.6}, {:.6}]  # fitted envelope, rad/s",
+                e[0], e[1], e[2]
+            )),
+            "turn_rate_vs_v" => Some(
+                "turn_rate_vs_v = [0.0, 0.0, 0.0]  # folded into turn_rate_vs_w by the fit"
+                    .to_string(),
+            ),
+            _ => None,
+        };
+        out.push_str(&replaced.unwrap_or_else(|| line.to_string()));
+        out.push('\n');
+    }
+    out
+}

@@ -1,0 +1,174 @@
+//! `rollguard calibrate`: fit β and the turn-rate error envelope from logs.
+
+use std::ffi::OsString;
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use rollguard_calibrate::log::{read_csv, ColumnMap};
+use rollguard_calibrate::pipeline::{calibrate, fitted_platform_text, Options};
+use serde_json::json;
+
+use crate::args;
+use crate::output::num;
+use crate::UsageError;
+
+const HELP: &str = "\
+rollguard calibrate — fit a platform file's beta and error envelope from logs
+
+USAGE:
+    rollguard calibrate LOG.csv... [--platform BASE] [--preset drive] [--out fitted.toml]
+                        [--quantile Q] [--safety-factor K] [--wheel-radius-m R] [--json]
+
+OPTIONS:
+    --platform BASE      platform to start from: husky, jackal or a file [default: husky]
+    --preset NAME        CSV column mapping: drive (Norlab DRIVE logs) [default: drive]
+    --out FILE           write the fitted platform file (loads unchanged in assess/campaign)
+    --quantile Q         per-step error statistic: 1 = maximum (the paper) [default: 1]
+    --safety-factor K    multiply the fitted envelope [default: 1]
+    --wheel-radius-m R   wheel radius of the logged robot [default: 0.15875, DRIVE's config]
+    --json               print the fit as JSON
+
+Not done yet (issue 4): MCAP input, the linear-graph constants, the markdown/SVG report.
+";
+
+fn positive(p: &mut lexopt::Parser, name: &str, lo: f64, hi: f64) -> Result<f64> {
+    let x = args::number(p, name)?;
+    if x.is_finite() && x >= lo && x <= hi {
+        Ok(x)
+    } else {
+        Err(UsageError(format!(
+            "--{name}: expected a number in [{lo}, {hi}], found {x}"
+        ))
+        .into())
+    }
+}
+
+/// Runs the subcommand.
+pub fn run(argv: Vec<OsString>) -> Result<()> {
+    let mut p = lexopt::Parser::from_args(argv);
+    let mut logs: Vec<PathBuf> = Vec::new();
+    let (mut platform, mut out, mut as_json) = ("husky".to_string(), None::<PathBuf>, false);
+    let mut opt = Options::default();
+    while let Some(o) = args::next(&mut p)? {
+        if let args::Opt::Value(v) = &o {
+            logs.push(PathBuf::from(v));
+            continue;
+        }
+        let name = args::long_name(&o)?;
+        match name.as_str() {
+            "platform" => platform = args::string(&mut p, "platform")?,
+            "preset" => {
+                let s = args::string(&mut p, "preset")?;
+                if s != "drive" {
+                    return Err(UsageError(format!("--preset: expected drive, found `{s}`")).into());
+                }
+            }
+            "out" => out = Some(PathBuf::from(p.value()?)),
+            "quantile" => opt.quantile = positive(&mut p, "quantile", 0.5, 1.0)?,
+            "safety-factor" => opt.safety_factor = positive(&mut p, "safety-factor", 1.0, 10.0)?,
+            "wheel-radius-m" => opt.wheel_radius_m = positive(&mut p, "wheel-radius-m", 0.01, 2.0)?,
+            "json" => as_json = true,
+            "help" => {
+                print!("{HELP}");
+                return Ok(());
+            }
+            _ => return Err(o.unexpected()),
+        }
+    }
+    if logs.is_empty() {
+        return Err(UsageError(format!("no log given\n\n{HELP}")).into());
+    }
+    let base = rollguard_config::load_platform(&platform)?;
+    let started = std::time::Instant::now();
+    let mut rows = Vec::new();
+    for log in &logs {
+        let text =
+            std::fs::read_to_string(log).with_context(|| format!("reading {}", log.display()))?;
+        rows.extend(
+            read_csv(&log.display().to_string(), &text, &ColumnMap::DRIVE)
+                .map_err(|e| UsageError(e.to_string()))?,
+        );
+    }
+    let c = calibrate(&rows, &base.platform, &opt).map_err(|e| UsageError(e.to_string()))?;
+    let elapsed_s = started.elapsed().as_secs_f64();
+    if let Some(path) = &out {
+        let base_text = match rollguard_config::BUILTIN_PLATFORMS
+            .iter()
+            .find(|(n, _)| *n == platform)
+        {
+            Some((_, t)) => t.to_string(),
+            None => {
+                std::fs::read_to_string(&platform).with_context(|| format!("reading {platform}"))?
+            }
+        };
+        let names: Vec<String> = logs.iter().map(|l| l.display().to_string()).collect();
+        let text = fitted_platform_text(&base_text, &c, &names.join(", "));
+        rollguard_config::parse_platform(&path.display().to_string(), &text)
+            .context("the fitted platform file does not validate")?;
+        std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))?;
+    }
+    let b = |x: Option<(f64, f64, f64)>| {
+        x.map_or(
+            serde_json::Value::Null,
+            |(b, rms, r2)| json!({"beta_m": num(b), "rms_radps": num(rms), "r2": num(r2)}),
+        )
+    };
+    let score = |s: rollguard_calibrate::pipeline::PredictorScore| json!({"rms_radps": num(s.rms_radps), "max_radps": num(s.max_radps)});
+    let e = c.envelope.coefficients;
+    let obj = json!({
+        "logs": logs.iter().map(|l| l.display().to_string()).collect::<Vec<_>>(),
+        "rows": rows.len(),
+        "steps": c.step_count,
+        "beta_m": num(c.beta_m),
+        "beta_in_place": b(c.beta_in_place),
+        "beta_all_steps": b(c.beta_all),
+        "turn_rate_error_vs_w": [num(e[0]), num(e[1]), num(e[2])],
+        "turn_rate_error_vs_v": [0.0, 0.0, 0.0],
+        "heldout_coverage": num(c.heldout_coverage),
+        "predictors": {"command": score(c.command), "kinematic_eq1": score(c.kinematic), "model": score(c.model)},
+        "quantile": opt.quantile,
+        "safety_factor": opt.safety_factor,
+        "elapsed_s": elapsed_s,
+        "model_constants": null,
+        "out": out.as_ref().map(|p| p.display().to_string()),
+    });
+    if as_json {
+        println!("{obj}");
+        return Ok(());
+    }
+    println!(
+        "rollguard calibrate: {} rows, {} steps, {:.3} s",
+        rows.len(),
+        c.step_count,
+        elapsed_s
+    );
+    if let Some((bb, rms, r2)) = c.beta_in_place {
+        println!("  beta (in-place steps)   {bb:.4} m  (RMS {rms:.4} rad/s, R² {r2:.3})");
+    }
+    if let Some((bb, rms, r2)) = c.beta_all {
+        println!("  beta (all turning)      {bb:.4} m  (RMS {rms:.4} rad/s, R² {r2:.3})");
+    }
+    println!("  turn-rate RMS / max: command {:.3}/{:.3}, Eq. 1 on wheels {:.3}/{:.3}, model {:.3}/{:.3} rad/s", c.command.rms_radps, c.command.max_radps, c.kinematic.rms_radps, c.kinematic.max_radps, c.model.rms_radps, c.model.max_radps);
+    println!(
+        "  envelope |e_w| <= {:.4} w² + {:.4} |w| + {:.4}   held-out coverage {:.3}",
+        e[0], e[1], e[2], c.heldout_coverage
+    );
+    println!("\n  step   cmd v   cmd w   meas w  model w  Eq.1 w   MSE     max|err|");
+    for s in &c.steps {
+        println!(
+            "  {:>4} {:>7.3} {:>7.3} {:>8.3} {:>8.3} {:>7.3} {:>8.5} {:>8.4}",
+            s.id,
+            s.cmd.0,
+            s.cmd.1,
+            s.mean_measured,
+            s.mean_model,
+            s.mean_kinematic,
+            s.mse_model,
+            s.max_model
+        );
+    }
+    if let Some(p) = &out {
+        println!("\n  wrote {}", p.display());
+    }
+    Ok(())
+}
