@@ -71,6 +71,8 @@ pub struct Calibration {
     pub beta_all: Option<(f64, f64, f64)>,
     /// β used for the predictions and the fitted file.
     pub beta_m: f64,
+    /// False when neither fit was plausible and β is the base platform's.
+    pub beta_fitted: bool,
     /// The envelope on all steps.
     pub envelope: Envelope,
     /// Held-out coverage: fit on even steps, test on odd, and back; mean.
@@ -86,6 +88,12 @@ pub struct Calibration {
     pub steps: Vec<StepReport>,
     /// Steps found.
     pub step_count: usize,
+    /// Realised / commanded turn rate, least squares over steps with
+    /// |ω_c| ≤ 0.8 rad/s (where the logged Husky does not saturate).
+    pub turn_rate_gain: Option<f64>,
+    /// 99th percentile of |u_R − u_L| over all points, m/s: where the wheel
+    /// difference saturates.
+    pub wheel_difference_p99_mps: f64,
 }
 
 /// Why calibration failed.
@@ -130,9 +138,16 @@ pub fn calibrate(
         .collect();
     let beta_in_place = fit_beta(in_place.iter().copied());
     let beta_all = fit_beta(turning.iter().copied());
-    let beta_m = beta_in_place
-        .or(beta_all)
-        .map_or(base.kinematics.beta_m, |b| b.0);
+    // A fit is used only where the ground truth actually saw the turning
+    // (positive β within the platform-file range, R² ≥ 0.5); a log with the
+    // wheels off the ground has none, and β stays the base platform's.
+    let track = base.geometry.track_m;
+    let plausible = |b: &(f64, f64, f64)| b.0 >= 0.5 * track && b.0 <= 4.0 * track && b.2 >= 0.5;
+    let chosen = beta_in_place
+        .filter(plausible)
+        .or(beta_all.filter(plausible));
+    let beta_fitted = chosen.is_some();
+    let beta_m = chosen.map_or(base.kinematics.beta_m, |b| b.0);
     let mut platform = *base;
     platform.kinematics.beta_m = beta_m;
     let controller = VelocityController::new(&platform, 0.01);
@@ -219,10 +234,30 @@ pub fn calibrate(
             .flat_map(|s| (0..s.w_measured.len()).map(move |k| (s.w_measured[k], f(s, k))))
             .collect()
     };
+    let (mut swc, mut scc) = (0.0, 0.0);
+    for st in all.iter().filter(|st| st.cmd.1.abs() <= 0.8) {
+        for w in &st.w_measured {
+            swc += w * st.cmd.1;
+            scc += st.cmd.1 * st.cmd.1;
+        }
+    }
+    let turn_rate_gain = (scc > 0.0).then(|| swc / scc);
+    let mut du: Vec<f64> = all
+        .iter()
+        .flat_map(|st| st.du_mps.iter().map(|d| d.abs()))
+        .collect();
+    du.sort_by(|a, b| a.total_cmp(b));
+    let wheel_difference_p99_mps = du
+        .get(((du.len() as f64 - 1.0) * 0.99).round() as usize)
+        .copied()
+        .unwrap_or(f64::NAN);
     Ok(Calibration {
+        turn_rate_gain,
+        wheel_difference_p99_mps,
         beta_in_place,
         beta_all,
         beta_m,
+        beta_fitted,
         envelope,
         heldout_coverage,
         command: score(flat(&|s, _| s.cmd.1).into_iter()),

@@ -92,6 +92,13 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
     let c = calibrate(&rows, &base.platform, &opt).map_err(|e| UsageError(e.to_string()))?;
     let elapsed_s = started.elapsed().as_secs_f64();
     if let Some(path) = &out {
+        if !c.beta_fitted {
+            return Err(UsageError(format!(
+                "refusing to write {}: the logs' ground truth does not see the robot turn, so nothing was fitted",
+                path.display()
+            ))
+            .into());
+        }
         let base_text = match rollguard_config::BUILTIN_PLATFORMS
             .iter()
             .find(|(n, _)| *n == platform)
@@ -120,11 +127,15 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
         "rows": rows.len(),
         "steps": c.step_count,
         "beta_m": num(c.beta_m),
+        "beta_fitted": c.beta_fitted,
+        "beta_fitted": c.beta_fitted,
         "beta_in_place": b(c.beta_in_place),
         "beta_all_steps": b(c.beta_all),
         "turn_rate_error_vs_w": [num(e[0]), num(e[1]), num(e[2])],
         "turn_rate_error_vs_v": [0.0, 0.0, 0.0],
         "heldout_coverage": num(c.heldout_coverage),
+        "turn_rate_gain": c.turn_rate_gain.map(num),
+        "wheel_difference_p99_mps": num(c.wheel_difference_p99_mps),
         "predictors": {"command": score(c.command), "kinematic_eq1": score(c.kinematic), "model": score(c.model)},
         "quantile": opt.quantile,
         "safety_factor": opt.safety_factor,
@@ -142,6 +153,12 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
         c.step_count,
         elapsed_s
     );
+    if !c.beta_fitted {
+        println!(
+            "  WARNING: no plausible beta fit — the ground truth barely sees the robot turn (wheels off the ground?);\n           beta kept at {:.4} m from the base platform, and the envelope below is not meaningful",
+            c.beta_m
+        );
+    }
     if let Some((bb, rms, r2)) = c.beta_in_place {
         println!("  beta (in-place steps)   {bb:.4} m  (RMS {rms:.4} rad/s, R² {r2:.3})");
     }
@@ -149,6 +166,12 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
         println!("  beta (all turning)      {bb:.4} m  (RMS {rms:.4} rad/s, R² {r2:.3})");
     }
     println!("  turn-rate RMS / max: command {:.3}/{:.3}, Eq. 1 on wheels {:.3}/{:.3}, model {:.3}/{:.3} rad/s", c.command.rms_radps, c.command.max_radps, c.kinematic.rms_radps, c.kinematic.max_radps, c.model.rms_radps, c.model.max_radps);
+    if let Some(g) = c.turn_rate_gain {
+        println!(
+            "  realised/commanded turn rate (|w_c| <= 0.8): {g:.3}; |u_R - u_L| p99 {:.3} m/s (saturation)",
+            c.wheel_difference_p99_mps
+        );
+    }
     println!(
         "  envelope |e_w| <= {:.4} w² + {:.4} |w| + {:.4}   held-out coverage {:.3}",
         e[0], e[1], e[2], c.heldout_coverage

@@ -48,6 +48,14 @@ impl std::fmt::Display for UsageError {
 impl std::error::Error for UsageError {}
 
 fn main() -> ExitCode {
+    // Die quietly on a closed pipe (`rollguard … | head`), like other Unix
+    // tools, instead of panicking inside println!.
+    #[cfg(unix)]
+    // SAFETY: restoring the default disposition of SIGPIPE before any other
+    // thread exists has no preconditions.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     let mut args = std::env::args_os().skip(1);
     let Some(command) = args.next() else {
         eprint!("{USAGE}");

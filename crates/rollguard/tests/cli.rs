@@ -175,3 +175,53 @@ fn bad_arguments_and_bad_files_exit_2() {
     assert!(err.contains("out of range"), "{err}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn calibrate_writes_a_platform_file_assess_accepts() {
+    let log = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../../shared/data/husky-drive/wetgrass.csv"
+    );
+    if !std::path::Path::new(log).exists() {
+        eprintln!("SKIPPED: {log} not found (the shared Husky data is absent on this machine)");
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("rollguard-cal-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = dir.join("fitted.toml");
+    let (code, stdout, err) =
+        rollguard(&["calibrate", log, "--out", out.to_str().unwrap(), "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let j: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    for key in [
+        "beta_m",
+        "heldout_coverage",
+        "turn_rate_error_vs_w",
+        "turn_rate_error_vs_v",
+    ] {
+        assert!(!j[key].is_null(), "missing {key}: {j}");
+    }
+    assert_eq!(j["beta_fitted"], true);
+    let (code, _, err) = rollguard(&[
+        "assess",
+        "--platform",
+        out.to_str().unwrap(),
+        "--slope-deg",
+        "20",
+        "--heading-deg",
+        "90",
+        "--v",
+        "0.5",
+        "--w",
+        "0.3",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let off_ground = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../../shared/data/husky-drive/wheels-off-ground.csv"
+    );
+    let (code, _, err) = rollguard(&["calibrate", off_ground, "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 2, "nothing to fit with the wheels off the ground");
+    assert!(err.contains("refusing"), "{err}");
+    std::fs::remove_dir_all(&dir).ok();
+}
