@@ -73,6 +73,8 @@ pub struct Calibration {
     pub beta_m: f64,
     /// False when neither fit was plausible and β is the base platform's.
     pub beta_fitted: bool,
+    /// Fitted controller track multiplier (k·β/track), when plausible.
+    pub controller_track_multiplier: Option<f64>,
     /// The envelope on all steps.
     pub envelope: Envelope,
     /// Held-out coverage: fit on even steps, test on odd, and back; mean.
@@ -148,10 +150,31 @@ pub fn calibrate(
         .or(beta_all.filter(plausible));
     let beta_fitted = chosen.is_some();
     let beta_m = chosen.map_or(base.kinematics.beta_m, |b| b.0);
+    // Realised / commanded turn rate where nothing saturates: the
+    // controller's turn gain k = T_c/β, hence its track multiplier.
+    let (mut swc, mut scc) = (0.0, 0.0);
+    for st in all.iter().filter(|st| st.cmd.1.abs() <= 0.8) {
+        for w in &st.w_measured {
+            swc += w * st.cmd.1;
+            scc += st.cmd.1 * st.cmd.1;
+        }
+    }
+    let turn_rate_gain = (scc > 0.0).then(|| swc / scc);
     let mut platform = *base;
     platform.kinematics.beta_m = beta_m;
+    let controller_track_multiplier = turn_rate_gain
+        .filter(|_| beta_fitted)
+        .map(|k| k * beta_m / base.geometry.track_m)
+        .filter(|m| (0.5..=4.0).contains(m));
+    if let Some(m) = controller_track_multiplier {
+        platform.kinematics.controller_track_multiplier = m;
+    }
     let controller = VelocityController::new(&platform, 0.01);
-    let model_w = |cmd: (f64, f64)| controller.target(Twist::new(cmd.0, cmd.1)).w_radps;
+    let model_w = |cmd: (f64, f64)| {
+        controller
+            .realised(controller.target(Twist::new(cmd.0, cmd.1)))
+            .w_radps
+    };
 
     let step_reports: Vec<StepReport> = all
         .iter()
@@ -234,14 +257,6 @@ pub fn calibrate(
             .flat_map(|s| (0..s.w_measured.len()).map(move |k| (s.w_measured[k], f(s, k))))
             .collect()
     };
-    let (mut swc, mut scc) = (0.0, 0.0);
-    for st in all.iter().filter(|st| st.cmd.1.abs() <= 0.8) {
-        for w in &st.w_measured {
-            swc += w * st.cmd.1;
-            scc += st.cmd.1 * st.cmd.1;
-        }
-    }
-    let turn_rate_gain = (scc > 0.0).then(|| swc / scc);
     let mut du: Vec<f64> = all
         .iter()
         .flat_map(|st| st.du_mps.iter().map(|d| d.abs()))
@@ -258,6 +273,7 @@ pub fn calibrate(
         beta_all,
         beta_m,
         beta_fitted,
+        controller_track_multiplier,
         envelope,
         heldout_coverage,
         command: score(flat(&|s, _| s.cmd.1).into_iter()),
@@ -273,16 +289,16 @@ pub fn calibrate(
 pub fn fitted_platform_text(base_text: &str, c: &Calibration, provenance: &str) -> String {
     let e = c.envelope.coefficients;
     let mut out = format!(
-        "# Fitted by `rollguard calibrate` from {provenance}.\n# beta_m and turn_rate_vs_w are fitted (model RMS {:.4} rad/s, held-out coverage {:.3});\n# turn_rate_vs_v is zeroed because the fitted envelope already covers the data in |w_c|.\n",
+        "# Fitted by `rollguard calibrate` from {provenance}.\n# beta_m, controller_track_multiplier and turn_rate_vs_w are fitted (model RMS {:.4} rad/s, held-out coverage {:.3});\n# turn_rate_vs_v is zeroed because the fitted envelope already covers the data in |w_c|.\n",
         c.model.rms_radps, c.heldout_coverage
     );
     for line in base_text.lines() {
         let key = line.split('=').next().unwrap_or("").trim();
         let replaced = match key {
-            "beta_m" => Some(format!(
-                "beta_m = {:.6}  # fitted: in-place steps, m",
-                c.beta_m
-            )),
+            "beta_m" => Some(format!("beta_m = {:.6}  # fitted from the log, m", c.beta_m)),
+            "controller_track_multiplier" => c.controller_track_multiplier.map(|m| {
+                format!("controller_track_multiplier = {m:.6}  # fitted: realised/commanded turn rate x beta / track")
+            }),
             "turn_rate_vs_w" => Some(format!(
                 "turn_rate_vs_w = [{:.6}, {:.6}, {:.6}]  # fitted envelope, rad/s",
                 e[0], e[1], e[2]

@@ -65,18 +65,6 @@ pub fn wheels_from_twist(twist: Twist, beta_m: f64) -> WheelSpeeds {
     }
 }
 
-/// Scales `twist` down (both components alike, so the path keeps its
-/// curvature) until no wheel exceeds `wheel_speed_max_mps`:
-/// |v| + (β/2)|ω| ≤ u_max.
-pub fn saturate_wheels(twist: Twist, beta_m: f64, wheel_speed_max_mps: f64) -> Twist {
-    let need = twist.v_mps.abs() + 0.5 * beta_m * twist.w_radps.abs();
-    if need > wheel_speed_max_mps && need > 0.0 {
-        twist.scaled(wheel_speed_max_mps / need)
-    } else {
-        twist
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -99,19 +87,5 @@ mod tests {
         let t = Twist::new(0.4, -1.3);
         let back = twist_from_wheels(wheels_from_twist(t, 1.03), 1.03);
         assert!((back.v_mps - t.v_mps).abs() < 1e-15 && (back.w_radps - t.w_radps).abs() < 1e-15);
-    }
-
-    #[test]
-    fn saturation_keeps_curvature() {
-        // 1.0 + 0.515·2 = 2.03 > 1.0: scaled by 1/2.03.
-        let s = saturate_wheels(Twist::new(1.0, 2.0), 1.03, 1.0);
-        assert!((s.v_mps - 1.0 / 2.03).abs() < 1e-15);
-        assert!((s.w_radps / s.v_mps - 2.0).abs() < 1e-12);
-        let s = saturate_wheels(Twist::new(-1.0, 2.0), 1.03, 1.0);
-        assert!((s.v_mps + 1.0 / 2.03).abs() < 1e-15);
-        assert_eq!(
-            saturate_wheels(Twist::new(0.2, 0.2), 1.03, 1.0),
-            Twist::new(0.2, 0.2)
-        );
     }
 }

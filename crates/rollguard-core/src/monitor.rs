@@ -94,6 +94,8 @@ pub struct Monitor<M: MotionModel = AnyModel> {
     settings: Settings,
     index: RolloverIndex,
     phase1_samples: usize,
+    /// Realised per commanded turn rate (controller track / β).
+    turn_gain: f64,
     memory: Memory,
 }
 
@@ -131,6 +133,7 @@ impl<M: MotionModel> Monitor<M> {
             settings,
             index: RolloverIndex::new(&platform, form),
             phase1_samples,
+            turn_gain: crate::model::VelocityController::new(&platform, 1.0).turn_gain(),
             memory: Memory {
                 last_scale: 1.0,
                 ..Memory::default()
@@ -304,12 +307,20 @@ impl<M: MotionModel> Monitor<M> {
     }
 
     /// Phase 1 over every twist the platform can reach within its
-    /// acceleration and velocity limits, widened by the largest error bound
-    /// there, then phase 2.
+    /// acceleration and velocity limits, widened by the error bound of the
+    /// largest command, then phase 2.
     fn envelope_tube(&self, scene: &Scene, start: Twist) -> TubeResult {
         let l = &self.platform.limits;
         let eb = &self.platform.error_bounds;
         let dt = self.model.sample_period_s();
+        // The error bounds are functions of the *command* (Eq. 11), and any
+        // command up to the limits may be next: use the largest. (Evaluating
+        // them at the twist reached so far let a safeable state hide a
+        // failing corner command: tests/properties.proptest-regressions.)
+        let (e_v, e_w) = (
+            eb.speed_mps(l.v_max_mps, l.w_max_radps),
+            eb.turn_rate_radps(l.v_max_mps, l.w_max_radps),
+        );
         let mut tube = Tube::start(
             scene,
             Interval::point(start.v_mps),
@@ -318,9 +329,13 @@ impl<M: MotionModel> Monitor<M> {
         for k in 1..=self.phase1_samples {
             let t = dt * k as f64;
             let v = reachable(start.v_mps, l.accel_max_mps2 * t, l.v_max_mps);
-            let w = reachable(start.w_radps, l.yaw_accel_max_radps2 * t, l.w_max_radps);
-            let (va, wa) = (v.max_abs(), w.max_abs());
-            let (e_v, e_w) = (eb.speed_mps(va, wa), eb.turn_rate_radps(va, wa));
+            // Realised turn rates: the controller's turn gain (controller
+            // track / β, > 1 for the stock Husky) scales the commanded limits.
+            let w = reachable(
+                start.w_radps,
+                self.turn_gain * l.yaw_accel_max_radps2 * t,
+                self.turn_gain * l.w_max_radps,
+            );
             tube.advance(
                 Interval {
                     lo: v.lo - e_v,

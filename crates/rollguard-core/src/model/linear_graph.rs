@@ -200,10 +200,10 @@ impl MotionModel for LinearGraphModel {
     fn predict(&self, start: Twist, command: Twist, out: &mut [Twist]) {
         let target = self.controller.target(command);
         let mut x = self.steady_state(start);
-        let mut sp = start;
+        let mut sp = self.controller.commanded(start);
         for o in out.iter_mut() {
             sp = self.controller.step(sp, target);
-            let (vc, vd) = self.feed_forward(sp);
+            let (vc, vd) = self.feed_forward(self.controller.realised(sp));
             let u = [
                 (vc - vd).clamp(-self.supply_v, self.supply_v),
                 (vc + vd).clamp(-self.supply_v, self.supply_v),
@@ -230,18 +230,25 @@ mod tests {
     }
 
     #[test]
-    fn reaches_the_commanded_steady_state() {
+    fn reaches_the_realised_steady_state_of_the_command() {
+        // The stock Husky's controller track 1.07025 m over β = 1.03 m makes
+        // a 0.5 rad/s command turn at 0.5 × 1.03908 = 0.51954 rad/s.
         let m = LinearGraphModel::new(&husky(), 0.01).unwrap();
         let out = run(&m, Twist::ZERO, Twist::new(0.6, 0.5), 300);
         assert!((out[299].v_mps - 0.6).abs() < 1e-6, "{:?}", out[299]);
-        assert!((out[299].w_radps - 0.5).abs() < 1e-6, "{:?}", out[299]);
+        assert!(
+            (out[299].w_radps - 0.5 * 1.070_25 / 1.03).abs() < 1e-6,
+            "{:?}",
+            out[299]
+        );
     }
 
     #[test]
     fn holds_a_measured_steady_state() {
         let m = LinearGraphModel::new(&husky(), 0.01).unwrap();
-        let s = Twist::new(-0.4, 1.1);
-        let out = run(&m, s, s, 50);
+        let cmd = Twist::new(-0.4, 1.1);
+        let s = VelocityController::new(&husky(), 0.01).realised(cmd);
+        let out = run(&m, s, cmd, 50);
         for o in &out[..50] {
             assert!((o.v_mps - s.v_mps).abs() < 1e-9 && (o.w_radps - s.w_radps).abs() < 1e-9);
         }

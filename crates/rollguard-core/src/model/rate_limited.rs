@@ -32,10 +32,10 @@ impl MotionModel for RateLimitedModel {
 
     fn predict(&self, start: Twist, command: Twist, out: &mut [Twist]) {
         let target = self.controller.target(command);
-        let mut sp = start;
+        let mut sp = self.controller.commanded(start);
         for o in out.iter_mut() {
             sp = self.controller.step(sp, target);
-            *o = sp;
+            *o = self.controller.realised(sp);
         }
     }
 }
