@@ -14,6 +14,7 @@ TOPICS = {
     "/cmd_vel_out": "geometry_msgs/msg/TwistStamped",
     "/odom": "nav_msgs/msg/Odometry",
     "/imu": "sensor_msgs/msg/Imu",
+    "/joint_states": "sensor_msgs/msg/JointState",
     "/tf": "tf2_msgs/msg/TFMessage",
     "/rollguard/state": "rollguard_msgs/msg/MonitorState",
 }
@@ -42,6 +43,8 @@ def main() -> int:
                 assert msg.__class__.__name__.endswith("MonitorState")
                 assert msg.action in ("pass", "limit", "brake"), msg.action
                 assert msg.safety_class in ("safeable", "critical", "unsafe", "unknown"), msg.safety_class
+            elif conn.topic == "/joint_states":
+                assert list(msg.name) == ["left_wheel", "right_wheel"] and len(msg.velocity) == 2, msg
             elif conn.topic == "/tf":
                 assert len(msg.transforms) == 1 and msg.transforms[0].child_frame_id == "base_link"
         n = counts["/cmd_vel_in"]

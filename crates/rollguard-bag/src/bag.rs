@@ -129,3 +129,48 @@ impl BagWriter {
         Ok(())
     }
 }
+
+/// One message read from a bag.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BagMessage {
+    /// Topic.
+    pub topic: String,
+    /// Schema name, e.g. `geometry_msgs/msg/TwistStamped`.
+    pub type_name: String,
+    /// Log time, ns.
+    pub log_time_ns: u64,
+    /// Serialised payload (CDR).
+    pub data: Vec<u8>,
+}
+
+/// Reads every message of an MCAP file, in file order.
+pub fn read_bag(path: &Path) -> Result<Vec<BagMessage>, BagError> {
+    let p = path.display().to_string();
+    let bytes = std::fs::read(path).map_err(|source| BagError::Io {
+        path: p.clone(),
+        source,
+    })?;
+    let stream = mcap::MessageStream::new(&bytes).map_err(|source| BagError::Mcap {
+        path: p.clone(),
+        source,
+    })?;
+    let mut out = Vec::new();
+    for m in stream {
+        let m = m.map_err(|source| BagError::Mcap {
+            path: p.clone(),
+            source,
+        })?;
+        out.push(BagMessage {
+            topic: m.channel.topic.clone(),
+            type_name: m
+                .channel
+                .schema
+                .as_ref()
+                .map(|s| s.name.clone())
+                .unwrap_or_default(),
+            log_time_ns: m.log_time,
+            data: m.data.into_owned(),
+        });
+    }
+    Ok(out)
+}

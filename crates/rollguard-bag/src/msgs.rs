@@ -105,6 +105,78 @@ pub fn tf_type() -> MessageType {
     }
 }
 
+/// `sensor_msgs/msg/JointState`.
+pub fn joint_state_type() -> MessageType {
+    MessageType {
+        name: "sensor_msgs/msg/JointState",
+        definition: schema("std_msgs/Header header\nstring[] name\nfloat64[] position\nfloat64[] velocity\nfloat64[] effort\n", &[HEADER, TIME]),
+    }
+}
+
+/// A JointState with velocities only (positions and efforts empty, as
+/// allowed by sensor_msgs/JointState).
+pub fn encode_joint_state(t_s: f64, names: &[&str], velocity: &[f64]) -> Vec<u8> {
+    let mut w = CdrWriter::new();
+    header(&mut w, t_s, "");
+    w.u32(names.len() as u32);
+    for n in names {
+        w.string(n);
+    }
+    w.u32(0);
+    w.u32(velocity.len() as u32);
+    for v in velocity {
+        w.f64(*v);
+    }
+    w.u32(0);
+    w.finish()
+}
+
+/// Decodes a JointState's (names, velocities).
+pub fn decode_joint_state(buf: &[u8]) -> Result<(Vec<String>, Vec<f64>), CdrError> {
+    let mut r = CdrReader::new(buf)?;
+    r.i32()?;
+    r.u32()?;
+    r.string()?;
+    let n = r.u32()? as usize;
+    let names = (0..n.min(1 << 16))
+        .map(|_| r.string())
+        .collect::<Result<Vec<_>, _>>()?;
+    let np = r.u32()? as usize;
+    for _ in 0..np.min(1 << 16) {
+        r.f64()?;
+    }
+    let nv = r.u32()? as usize;
+    let vel = (0..nv.min(1 << 16))
+        .map(|_| r.f64())
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok((names, vel))
+}
+
+/// Decodes the first transform of a TFMessage: (stamp s, parent, child,
+/// translation, rotation xyzw). None for an empty message.
+#[allow(clippy::type_complexity)]
+pub fn decode_tf(
+    buf: &[u8],
+) -> Result<Option<(f64, String, String, [f64; 3], [f64; 4])>, CdrError> {
+    let mut r = CdrReader::new(buf)?;
+    if r.u32()? == 0 {
+        return Ok(None);
+    }
+    let sec = r.i32()?;
+    let nanosec = r.u32()?;
+    let parent = r.string()?;
+    let child = r.string()?;
+    let t = [r.f64()?, r.f64()?, r.f64()?];
+    let q = [r.f64()?, r.f64()?, r.f64()?, r.f64()?];
+    Ok(Some((
+        f64::from(sec) + f64::from(nanosec) * 1e-9,
+        parent,
+        child,
+        t,
+        q,
+    )))
+}
+
 /// `rollguard_msgs/msg/MonitorState`: one monitor decision.
 pub fn monitor_state_type() -> MessageType {
     MessageType {
@@ -306,6 +378,32 @@ mod tests {
         ] {
             assert_eq!(d.matches(dep).count(), 1, "{dep}");
         }
+    }
+
+    #[test]
+    fn joint_state_and_tf_round_trip() {
+        let b = encode_joint_state(1.0, &["left_wheel", "right_wheel"], &[2.5, -1.0]);
+        let (n, v) = decode_joint_state(&b).unwrap();
+        assert_eq!(n, ["left_wheel", "right_wheel"]);
+        assert_eq!(v, [2.5, -1.0]);
+        let b = encode_tf(
+            2.5,
+            "slope",
+            "base_link",
+            [1.0, 2.0, 0.1],
+            [0.0, 0.0, 0.6, 0.8],
+        );
+        let (t, p, c, tr, q) = decode_tf(&b).unwrap().unwrap();
+        assert_eq!(
+            (t, p.as_str(), c.as_str(), tr, q),
+            (
+                2.5,
+                "slope",
+                "base_link",
+                [1.0, 2.0, 0.1],
+                [0.0, 0.0, 0.6, 0.8]
+            )
+        );
     }
 
     #[test]

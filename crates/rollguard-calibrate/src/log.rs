@@ -176,3 +176,118 @@ pub fn read_csv(path: &str, text: &str, map: &ColumnMap) -> Result<Vec<Row>, Log
     }
     Ok(rows)
 }
+
+/// Why a bag could not be used for calibration.
+#[derive(Debug, thiserror::Error)]
+pub enum BagLogError {
+    /// The bag could not be read.
+    #[error(transparent)]
+    Bag(#[from] rollguard_bag::BagError),
+    /// A message could not be decoded.
+    #[error("`{path}`: topic `{topic}`: {source}")]
+    Decode {
+        /// Path.
+        path: String,
+        /// Topic.
+        topic: String,
+        /// Error.
+        source: rollguard_bag::cdr::CdrError,
+    },
+    /// A topic calibration needs is absent.
+    #[error("`{path}`: no messages on `{topic}` (need the executed command as TwistStamped, `/joint_states` wheel speeds and the true pose on `/tf`)")]
+    MissingTopic {
+        /// Path.
+        path: String,
+        /// Topic.
+        topic: &'static str,
+    },
+}
+
+/// Reads a ROS 2 MCAP bag (as `rollguard sim --log` writes it): the
+/// executed command (`/cmd_vel_out`, TwistStamped), wheel speeds
+/// (`/joint_states`, `left_wheel`/`right_wheel` velocities) and the true pose
+/// (`/tf`). One row per pose; a step is a run of the same command.
+pub fn read_bag(path: &std::path::Path) -> Result<Vec<Row>, BagLogError> {
+    use rollguard_bag::msgs::{decode_joint_state, decode_tf, decode_twist_stamped};
+    let p = path.display().to_string();
+    let msgs = rollguard_bag::read_bag(path)?;
+    let decode_err = |topic: &str, source| BagLogError::Decode {
+        path: p.clone(),
+        topic: topic.into(),
+        source,
+    };
+    let (mut cmd, mut wheels) = (None::<(f64, f64)>, None::<(f64, f64)>);
+    let (mut rows, mut pose_count, mut step, mut last_cmd) =
+        (Vec::new(), 0i64, 0i64, None::<(f64, f64)>);
+    let (mut seen_cmd, mut seen_wheels) = (false, false);
+    for m in &msgs {
+        match m.topic.as_str() {
+            "/cmd_vel_out" => {
+                let (_, _, v, w) =
+                    decode_twist_stamped(&m.data).map_err(|e| decode_err(&m.topic, e))?;
+                cmd = Some((v, w));
+                seen_cmd = true;
+            }
+            "/joint_states" => {
+                let (names, vel) =
+                    decode_joint_state(&m.data).map_err(|e| decode_err(&m.topic, e))?;
+                let get = |n: &str| {
+                    names
+                        .iter()
+                        .position(|x| x == n)
+                        .and_then(|i| vel.get(i))
+                        .copied()
+                };
+                if let (Some(l), Some(r)) = (get("left_wheel"), get("right_wheel")) {
+                    wheels = Some((l, r));
+                    seen_wheels = true;
+                }
+            }
+            "/tf" => {
+                let Some((_, _, _, _, q)) =
+                    decode_tf(&m.data).map_err(|e| decode_err(&m.topic, e))?
+                else {
+                    continue;
+                };
+                let (Some(c), Some(wh)) = (cmd, wheels) else {
+                    continue;
+                };
+                if last_cmd != Some(c) {
+                    step += 1;
+                    last_cmd = Some(c);
+                }
+                pose_count += 1;
+                let yaw = (2.0 * (q[3] * q[2] + q[0] * q[1]))
+                    .atan2(1.0 - 2.0 * (q[1] * q[1] + q[2] * q[2]));
+                rows.push(Row {
+                    t_s: m.log_time_ns as f64 * 1e-9,
+                    cmd: c,
+                    wheels_radps: wh,
+                    yaw_rad: yaw,
+                    pose_index: Some(pose_count),
+                    step: Some(step),
+                });
+            }
+            _ => {}
+        }
+    }
+    if !seen_cmd {
+        return Err(BagLogError::MissingTopic {
+            path: p,
+            topic: "/cmd_vel_out",
+        });
+    }
+    if !seen_wheels {
+        return Err(BagLogError::MissingTopic {
+            path: p,
+            topic: "/joint_states",
+        });
+    }
+    if rows.is_empty() {
+        return Err(BagLogError::MissingTopic {
+            path: p,
+            topic: "/tf",
+        });
+    }
+    Ok(rows)
+}

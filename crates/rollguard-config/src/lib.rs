@@ -30,6 +30,10 @@ use rollguard_core::{InvalidParam, Platform, Settings};
 /// `--platform husky` works from any directory.
 pub const BUILTIN_PLATFORMS: &[(&str, &str)] = &[
     ("husky", include_str!("../../../platforms/husky.toml")),
+    (
+        "husky-gazebo",
+        include_str!("../../../platforms/husky-gazebo.toml"),
+    ),
     ("jackal", include_str!("../../../platforms/jackal.toml")),
 ];
 

@@ -40,6 +40,14 @@ fn shipped_platforms_load_and_match_the_core_presets() {
 }
 
 #[test]
+fn the_gazebo_husky_differs_from_the_husky_only_in_its_wheel_envelope() {
+    let mut g = load_platform("husky-gazebo").unwrap().platform;
+    assert_eq!(g.limits.wheel_speed_max_mps, 2.2);
+    g.limits.wheel_speed_max_mps = 1.0;
+    assert_eq!(g, presets::husky());
+}
+
+#[test]
 fn platform_loads_from_a_path_too() {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../platforms/jackal.toml");
     let p = load_platform(path).unwrap();

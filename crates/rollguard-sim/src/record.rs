@@ -1,5 +1,6 @@
 //! Records a trial as a ROS 2 MCAP bag: `/cmd_vel_in` and `/cmd_vel_out`
-//! (TwistStamped), `/odom` (Odometry), `/imu` (Imu), `/tf` (the true pose,
+//! (TwistStamped), `/odom` (Odometry), `/imu` (Imu), `/joint_states` (the
+//! wheel spin rates, `left_wheel`/`right_wheel`), `/tf` (the true pose,
 //! `slope` → `base_link`) and `/rollguard/state` (every decision). Foxglove
 //! and rosbags open it; `rollguard calibrate` will read it.
 
@@ -27,6 +28,7 @@ pub fn write_bag(path: &Path, result: &TrialResult) -> Result<usize, BagError> {
     bag.add_topic("/cmd_vel_out", &msgs::twist_stamped_type())?;
     bag.add_topic("/odom", &msgs::odometry_type())?;
     bag.add_topic("/imu", &msgs::imu_type())?;
+    bag.add_topic("/joint_states", &msgs::joint_state_type())?;
     bag.add_topic("/tf", &msgs::tf_type())?;
     bag.add_topic("/rollguard/state", &msgs::monitor_state_type())?;
     let mut n = 0;
@@ -80,7 +82,13 @@ pub fn write_bag(path: &Path, result: &TrialResult) -> Result<usize, BagError> {
                     s.specific_force_mps2,
                 ),
             )?;
-            n += 2;
+            let (l, r) = s.wheel_spin_radps;
+            bag.write(
+                "/joint_states",
+                t,
+                &msgs::encode_joint_state(ts, &["left_wheel", "right_wheel"], &[l, r]),
+            )?;
+            n += 3;
         }
         if let Some(d) = p.decision {
             let reason = d.reason.to_string();

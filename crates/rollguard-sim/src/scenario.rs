@@ -81,6 +81,9 @@ pub struct RawScenario {
 #[allow(missing_docs)]
 pub struct RawPlatformChoice {
     pub name: String,
+    /// What the monitor believes, if not the simulated platform (e.g. a
+    /// file fitted by `rollguard calibrate`).
+    pub monitor_platform: Option<String>,
     pub wheel_speed_max_mps: Option<f64>,
     pub wheel_torque_max_nm: f64,
     pub motor_gain_nms_per_rad: f64,
@@ -144,6 +147,13 @@ pub enum RawAutonomy {
     },
     /// Random steps, sweeps and waypoint chases.
     Random { trials: usize, duration_s: f64 },
+    /// The same list of [start_s, v, w] steps in every trial (a
+    /// calibration drive).
+    Steps {
+        steps: Vec<[f64; 3]>,
+        duration_s: f64,
+        trials: usize,
+    },
 }
 
 /// One trial of a campaign, independent of the monitor mode (every mode runs
@@ -388,9 +398,21 @@ impl Scenario {
             if let Some(w) = pc.wheel_speed_max_mps {
                 p.limits.wheel_speed_max_mps = w;
             }
+            let believed = match &pc.monitor_platform {
+                Some(m) => {
+                    load_platform(m)
+                        .map_err(|source| ScenarioError::Config {
+                            path: path.into(),
+                            source,
+                        })?
+                        .platform
+                }
+                None => p,
+            };
             platforms.push((
                 pc.name.clone(),
                 p,
+                believed,
                 pc.wheel_torque_max_nm,
                 pc.motor_gain_nms_per_rad,
             ));
@@ -404,39 +426,40 @@ impl Scenario {
             attitude_noise_rad: s.attitude_noise_deg.to_radians(),
             latency_s: s.latency_s,
         };
-        let mut push = |rng: &mut Rng,
-                        (name, nominal, torque, gain): &(String, Platform, f64, f64),
-                        program: Program,
-                        command: Option<Twist>,
-                        duration_s: f64| {
-            let mut truth = *nominal;
-            truth.mass.chassis_mass_kg *= 1.0 + rng.uniform(-pt.mass_rel, pt.mass_rel);
-            truth.mass.cg_lateral_offset_m += rng.uniform(-pt.cg_lateral_m, pt.cg_lateral_m);
-            let slope = rng.uniform(raw.terrain.slope_deg[0], raw.terrain.slope_deg[1]);
-            let friction = rng.uniform(raw.terrain.friction[0], raw.terrain.friction[1])
-                * (1.0 + rng.uniform(-pt.friction_rel, pt.friction_rel));
-            let start_yaw_rad = rng.uniform(-std::f64::consts::PI, std::f64::consts::PI);
-            let noise_seed = rng.next_u64();
-            trials.push(PlannedTrial {
-                index: trials.len(),
-                platform_name: name.to_string(),
-                nominal: *nominal,
-                truth,
-                physics: PhysicsSettings {
-                    dt_s: ph.dt_s,
-                    solver_iterations: ph.solver_iterations,
-                    friction,
-                    slope_rad: slope.to_radians(),
-                    wheel_torque_max_nm: *torque,
-                    motor_gain_nms_per_rad: *gain,
-                },
-                start_yaw_rad,
-                program,
-                command,
-                duration_s,
-                noise_seed,
-            });
-        };
+        let mut push =
+            |rng: &mut Rng,
+             (name, simulated, believed, torque, gain): &(String, Platform, Platform, f64, f64),
+             program: Program,
+             command: Option<Twist>,
+             duration_s: f64| {
+                let mut truth = *simulated;
+                truth.mass.chassis_mass_kg *= 1.0 + rng.uniform(-pt.mass_rel, pt.mass_rel);
+                truth.mass.cg_lateral_offset_m += rng.uniform(-pt.cg_lateral_m, pt.cg_lateral_m);
+                let slope = rng.uniform(raw.terrain.slope_deg[0], raw.terrain.slope_deg[1]);
+                let friction = rng.uniform(raw.terrain.friction[0], raw.terrain.friction[1])
+                    * (1.0 + rng.uniform(-pt.friction_rel, pt.friction_rel));
+                let start_yaw_rad = rng.uniform(-std::f64::consts::PI, std::f64::consts::PI);
+                let noise_seed = rng.next_u64();
+                trials.push(PlannedTrial {
+                    index: trials.len(),
+                    platform_name: name.to_string(),
+                    nominal: *believed,
+                    truth,
+                    physics: PhysicsSettings {
+                        dt_s: ph.dt_s,
+                        solver_iterations: ph.solver_iterations,
+                        friction,
+                        slope_rad: slope.to_radians(),
+                        wheel_torque_max_nm: *torque,
+                        motor_gain_nms_per_rad: *gain,
+                    },
+                    start_yaw_rad,
+                    program,
+                    command,
+                    duration_s,
+                    noise_seed,
+                });
+            };
         match &raw.autonomy {
             RawAutonomy::Constant {
                 commands,
@@ -517,6 +540,43 @@ impl Scenario {
                             p.limits.w_max_radps,
                         );
                         push(&mut rng, plat, program, None, *duration_s);
+                    }
+                }
+            }
+            RawAutonomy::Steps {
+                steps: list,
+                duration_s,
+                trials: n,
+            } => {
+                check(
+                    path,
+                    "autonomy.steps",
+                    !list.is_empty() && list.iter().all(|s| s.iter().all(|x| x.is_finite())),
+                    "a non-empty list of finite [start_s, v, w]",
+                    format!("{list:?}"),
+                )?;
+                check(
+                    path,
+                    "autonomy.duration_s",
+                    duration_s.is_finite() && *duration_s > 0.0 && *duration_s <= 3600.0,
+                    "in (0, 3600] s",
+                    duration_s,
+                )?;
+                check(
+                    path,
+                    "autonomy.trials",
+                    (1..=10_000).contains(n),
+                    "in [1, 10000]",
+                    n,
+                )?;
+                let program = Program::Steps(
+                    list.iter()
+                        .map(|s| (s[0], Twist::new(s[1], s[2])))
+                        .collect(),
+                );
+                for plat in &platforms {
+                    for _ in 0..*n {
+                        push(&mut rng, plat, program.clone(), None, *duration_s);
                     }
                 }
             }

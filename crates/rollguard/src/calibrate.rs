@@ -4,7 +4,7 @@ use std::ffi::OsString;
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
-use rollguard_calibrate::log::{read_csv, ColumnMap};
+use rollguard_calibrate::log::{read_bag, read_csv, ColumnMap};
 use rollguard_calibrate::pipeline::{calibrate, fitted_platform_text, Options};
 use serde_json::json;
 
@@ -16,7 +16,7 @@ const HELP: &str = "\
 rollguard calibrate — fit a platform file's beta and error envelope from logs
 
 USAGE:
-    rollguard calibrate LOG.csv... [--platform BASE] [--preset drive] [--out fitted.toml]
+    rollguard calibrate LOG.csv|BAG.mcap... [--platform BASE] [--preset drive] [--out fitted.toml]
                         [--quantile Q] [--safety-factor K] [--wheel-radius-m R] [--json]
 
 OPTIONS:
@@ -25,10 +25,14 @@ OPTIONS:
     --out FILE           write the fitted platform file (loads unchanged in assess/campaign)
     --quantile Q         per-step error statistic: 1 = maximum (the paper) [default: 1]
     --safety-factor K    multiply the fitted envelope [default: 1]
-    --wheel-radius-m R   wheel radius of the logged robot [default: 0.15875, DRIVE's config]
+    --wheel-radius-m R   wheel radius of the logged robot [default: 0.15875, DRIVE's config,
+                         for CSV; the base platform's for .mcap bags]
+
+Bags (.mcap, as `rollguard sim --log` writes them) give the executed command
+(/cmd_vel_out), wheel speeds (/joint_states) and the true pose (/tf).
     --json               print the fit as JSON
 
-Not done yet (issue 4): MCAP input, the linear-graph constants, the markdown/SVG report.
+Not done yet (issue 4): the linear-graph constants, the markdown/SVG report.
 ";
 
 fn positive(p: &mut lexopt::Parser, name: &str, lo: f64, hi: f64) -> Result<f64> {
@@ -49,6 +53,7 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
     let mut logs: Vec<PathBuf> = Vec::new();
     let (mut platform, mut out, mut as_json) = ("husky".to_string(), None::<PathBuf>, false);
     let mut opt = Options::default();
+    let mut radius_given = false;
     while let Some(o) = args::next(&mut p)? {
         if let args::Opt::Value(v) = &o {
             logs.push(PathBuf::from(v));
@@ -66,7 +71,10 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
             "out" => out = Some(PathBuf::from(p.value()?)),
             "quantile" => opt.quantile = positive(&mut p, "quantile", 0.5, 1.0)?,
             "safety-factor" => opt.safety_factor = positive(&mut p, "safety-factor", 1.0, 10.0)?,
-            "wheel-radius-m" => opt.wheel_radius_m = positive(&mut p, "wheel-radius-m", 0.01, 2.0)?,
+            "wheel-radius-m" => {
+                opt.wheel_radius_m = positive(&mut p, "wheel-radius-m", 0.01, 2.0)?;
+                radius_given = true;
+            }
             "json" => as_json = true,
             "help" => {
                 print!("{HELP}");
@@ -81,13 +89,22 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
     let base = rollguard_config::load_platform(&platform)?;
     let started = std::time::Instant::now();
     let mut rows = Vec::new();
+    let is_bag = |p: &PathBuf| p.extension().is_some_and(|e| e == "mcap");
+    if logs.iter().any(is_bag) && !radius_given {
+        // A bag of our own robot (e.g. the simulator's): its wheels are the platform's.
+        opt.wheel_radius_m = base.platform.geometry.wheel_radius_m;
+    }
     for log in &logs {
-        let text =
-            std::fs::read_to_string(log).with_context(|| format!("reading {}", log.display()))?;
-        rows.extend(
-            read_csv(&log.display().to_string(), &text, &ColumnMap::DRIVE)
-                .map_err(|e| UsageError(e.to_string()))?,
-        );
+        if is_bag(log) {
+            rows.extend(read_bag(log).map_err(|e| UsageError(e.to_string()))?);
+        } else {
+            let text = std::fs::read_to_string(log)
+                .with_context(|| format!("reading {}", log.display()))?;
+            rows.extend(
+                read_csv(&log.display().to_string(), &text, &ColumnMap::DRIVE)
+                    .map_err(|e| UsageError(e.to_string()))?,
+            );
+        }
     }
     let c = calibrate(&rows, &base.platform, &opt).map_err(|e| UsageError(e.to_string()))?;
     let elapsed_s = started.elapsed().as_secs_f64();

@@ -225,3 +225,72 @@ fn calibrate_writes_a_platform_file_assess_accepts() {
     assert!(err.contains("refusing"), "{err}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// The loop the paper closed with its own experiments: record a simulated
+/// calibration drive, calibrate from the bag, and run a campaign whose
+/// monitor believes the fitted file.
+#[test]
+fn simulated_drive_calibrates_into_the_file_a_campaign_monitor_uses() {
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
+    let dir = std::env::temp_dir().join(format!("rollguard-loop-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let bag = dir.join("drive.mcap");
+    let fitted = dir.join("husky-sim.toml");
+    let drive = format!("{root}/scenarios/calibration-drive.toml");
+    let (code, _, err) = rollguard(&[
+        "sim",
+        "--scenario",
+        &drive,
+        "--trial",
+        "0",
+        "--monitor",
+        "off",
+        "--log",
+        bag.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let (code, out, err) = rollguard(&[
+        "calibrate",
+        bag.to_str().unwrap(),
+        "--platform",
+        "husky-gazebo",
+        "--out",
+        fitted.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let j: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let beta = j["beta_m"].as_f64().unwrap();
+    // At mu = 3 the simulated Husky skids against more resistance than the
+    // uniform-friction 1.03 m: its effective track comes out wider.
+    assert!((0.9..1.5).contains(&beta), "{beta}");
+    assert!(j["heldout_coverage"].as_f64().unwrap() > 0.9, "{j}");
+    let paper = std::fs::read_to_string(format!("{root}/scenarios/paper-40deg.toml")).unwrap();
+    let scenario = paper.replace(
+        "name = \"husky-gazebo\"\n",
+        &format!(
+            "name = \"husky-gazebo\"\nmonitor_platform = \"{}\"\n",
+            fitted.display()
+        ),
+    );
+    assert!(scenario.contains("monitor_platform"));
+    let sc = dir.join("paper-fitted.toml");
+    std::fs::write(&sc, scenario).unwrap();
+    let (code, out, err) = rollguard(&[
+        "campaign",
+        "--scenario",
+        sc.to_str().unwrap(),
+        "--trials",
+        "1",
+        "--monitor",
+        "brake",
+        "--json",
+        "--out",
+        dir.join("out").to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let s: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(s["modes"]["brake"]["runs"], 8);
+    std::fs::remove_dir_all(&dir).ok();
+}
