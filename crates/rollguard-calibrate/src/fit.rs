@@ -9,6 +9,9 @@ use crate::savgol::{savgol_filter, SavGolError};
 pub struct Step {
     /// Step number in the log.
     pub id: i64,
+    /// Segment of the step, from 0: a step interrupted by idle rows (the
+    /// wet-grass log pauses inside steps 10, 28 and 36) is split in parts.
+    pub part: u32,
     /// Commanded (v, w).
     pub cmd: (f64, f64),
     /// Times of the ground-truth samples used, s (from the step start).
@@ -17,6 +20,25 @@ pub struct Step {
     pub w_measured: Vec<f64>,
     /// Wheel surface speed difference u_R − u_L at those times, m/s.
     pub du_mps: Vec<f64>,
+}
+
+impl Step {
+    /// The step's name in tables and file names: `10`, then `10b`, `10c`
+    /// for later parts of an interrupted step.
+    pub fn label(&self) -> String {
+        step_label(self.id, self.part)
+    }
+}
+
+/// `id` for the first part of a step, `id` plus a letter for later parts.
+pub fn step_label(id: i64, part: u32) -> String {
+    match part {
+        0 => id.to_string(),
+        p => {
+            let letter = char::from_digit((p + 10).min(35), 36).unwrap_or('z');
+            format!("{id}{letter}")
+        }
+    }
 }
 
 /// Splits rows into steps and differentiates the ground-truth yaw.
@@ -65,8 +87,10 @@ pub fn steps(
         let dt = (t[t.len() - 1] - t[0]) / (t.len() - 1) as f64;
         let w = savgol_filter(&yaw, window, 2, 1, dt)?;
         let keep: Vec<usize> = (0..t.len()).filter(|&k| t[k] >= skip_s).collect();
+        let part = out.iter().filter(|s: &&Step| s.id == id).count() as u32;
         out.push(Step {
             id,
+            part,
             cmd: seg[seg.len() / 2].cmd,
             t_s: keep.iter().map(|&k| t[k]).collect(),
             w_measured: keep.iter().map(|&k| w[k]).collect(),
@@ -224,9 +248,17 @@ mod tests {
     }
 
     #[test]
+    fn interrupted_steps_get_lettered_labels() {
+        assert_eq!(step_label(10, 0), "10");
+        assert_eq!(step_label(10, 1), "10b");
+        assert_eq!(step_label(10, 2), "10c");
+    }
+
+    #[test]
     fn beta_fit_recovers_a_known_track() {
         let s = Step {
             id: 0,
+            part: 0,
             cmd: (0.0, 1.0),
             t_s: vec![0.0; 5],
             w_measured: vec![0.2, 0.4, -0.5, 1.0, 0.7],

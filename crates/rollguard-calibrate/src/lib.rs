@@ -10,4 +10,5 @@
 pub mod fit;
 pub mod log;
 pub mod pipeline;
+pub mod report;
 pub mod savgol;

@@ -48,6 +48,9 @@ pub struct PredictorScore {
 pub struct StepReport {
     /// Step id.
     pub id: i64,
+    /// Step name in tables: the id, with a letter for later parts of an
+    /// interrupted step (`10b`).
+    pub label: String,
     /// Commanded (v, w).
     pub cmd: (f64, f64),
     /// Mean measured turn rate, rad/s.
@@ -88,6 +91,10 @@ pub struct Calibration {
     pub model: PredictorScore,
     /// Per-step rows.
     pub steps: Vec<StepReport>,
+    /// The steps' time series (for the report's plots).
+    pub series: Vec<Step>,
+    /// The model's turn rate per step (constant: its steady state), rad/s.
+    pub model_w: Vec<f64>,
     /// Steps found.
     pub step_count: usize,
     /// Realised / commanded turn rate, least squares over steps with
@@ -184,6 +191,7 @@ pub fn calibrate(
             let mse = s.w_measured.iter().map(|w| (w - pm).powi(2)).sum::<f64>() / n;
             StepReport {
                 id: s.id,
+                label: s.label(),
                 cmd: s.cmd,
                 mean_measured: s.w_measured.iter().sum::<f64>() / n,
                 mean_model: pm,
@@ -279,6 +287,8 @@ pub fn calibrate(
         command: score(flat(&|s, _| s.cmd.1).into_iter()),
         kinematic: score(flat(&|s, k| s.du_mps[k] / beta_m).into_iter()),
         model: score(flat(&|s, _| model_w(s.cmd)).into_iter()),
+        model_w: all.iter().map(|st| model_w(st.cmd)).collect(),
+        series: all.clone(),
         steps: step_reports,
         step_count: all.len(),
     })

@@ -12,6 +12,5 @@ pub mod report;
 pub mod rng;
 pub mod scenario;
 pub mod sensors;
-pub mod svg;
 pub mod trial;
 pub mod vehicle;

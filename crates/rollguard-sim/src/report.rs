@@ -11,8 +11,8 @@ use serde_json::{json, Value};
 
 use crate::campaign::{CampaignResult, ModeSummary};
 use crate::scenario::Scenario;
-use crate::svg::{Axes, Svg, PALETTE};
 use crate::trial::{MonitorChoice, TrialResult};
+use rollguard_plot::{Axes, Svg, PALETTE};
 
 fn num(x: f64) -> Value {
     if x.is_finite() {

@@ -30,9 +30,10 @@ OPTIONS:
 
 Bags (.mcap, as `rollguard sim --log` writes them) give the executed command
 (/cmd_vel_out), wheel speeds (/joint_states) and the true pose (/tf).
+    --report DIR         write report.md and SVG figures (Tables 2-3, Figure 2, Eq. 11 curve)
     --json               print the fit as JSON
 
-Not done yet (issue 4): the linear-graph constants, the markdown/SVG report.
+Not done yet (issue 4): the linear-graph constants, the speed error envelope.
 ";
 
 fn positive(p: &mut lexopt::Parser, name: &str, lo: f64, hi: f64) -> Result<f64> {
@@ -54,6 +55,7 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
     let (mut platform, mut out, mut as_json) = ("husky".to_string(), None::<PathBuf>, false);
     let mut opt = Options::default();
     let mut radius_given = false;
+    let mut report: Option<PathBuf> = None;
     while let Some(o) = args::next(&mut p)? {
         if let args::Opt::Value(v) = &o {
             logs.push(PathBuf::from(v));
@@ -69,6 +71,7 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
                 }
             }
             "out" => out = Some(PathBuf::from(p.value()?)),
+            "report" => report = Some(PathBuf::from(p.value()?)),
             "quantile" => opt.quantile = positive(&mut p, "quantile", 0.5, 1.0)?,
             "safety-factor" => opt.safety_factor = positive(&mut p, "safety-factor", 1.0, 10.0)?,
             "wheel-radius-m" => {
@@ -131,6 +134,40 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
             .context("the fitted platform file does not validate")?;
         std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))?;
     }
+    if let Some(dir) = &report {
+        use rollguard_calibrate::report::{envelope_svg, markdown, turn_rate_svg};
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        // Figure 2 for the first in-place and the first moving turning step.
+        let pick = |moving: bool| {
+            c.series
+                .iter()
+                .position(|s| s.cmd.1.abs() >= 0.3 && (s.cmd.0.abs() > 0.1) == moving)
+        };
+        let mut figures = Vec::new();
+        for (k, what) in [(pick(false), "in place"), (pick(true), "moving")] {
+            if let Some(k) = k {
+                let file = format!("turn-rate-step{}.svg", c.series[k].label());
+                std::fs::write(dir.join(&file), turn_rate_svg(&c, k))?;
+                figures.push((
+                    file,
+                    format!("Figure 2 ({what}): measured and estimated turn rate over one step"),
+                ));
+            }
+        }
+        std::fs::write(
+            dir.join("envelope.svg"),
+            envelope_svg(&c, base.platform.limits.w_max_radps),
+        )?;
+        figures.push((
+            "envelope.svg".into(),
+            "Eq. 11 form fitted over the per-step maximum errors".into(),
+        ));
+        let names: Vec<String> = logs.iter().map(|l| l.display().to_string()).collect();
+        std::fs::write(
+            dir.join("report.md"),
+            markdown(&c, &names.join(", "), &figures),
+        )?;
+    }
     let b = |x: Option<(f64, f64, f64)>| {
         x.map_or(
             serde_json::Value::Null,
@@ -161,6 +198,7 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
         "elapsed_s": elapsed_s,
         "model_constants": null,
         "out": out.as_ref().map(|p| p.display().to_string()),
+        "report": report.as_ref().map(|p| p.display().to_string()),
     });
     if as_json {
         println!("{obj}");
@@ -199,7 +237,7 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
     for s in &c.steps {
         println!(
             "  {:>4} {:>7.3} {:>7.3} {:>8.3} {:>8.3} {:>7.3} {:>8.5} {:>8.4}",
-            s.id,
+            s.label,
             s.cmd.0,
             s.cmd.1,
             s.mean_measured,

@@ -189,8 +189,16 @@ fn calibrate_writes_a_platform_file_assess_accepts() {
     let dir = std::env::temp_dir().join(format!("rollguard-cal-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let out = dir.join("fitted.toml");
-    let (code, stdout, err) =
-        rollguard(&["calibrate", log, "--out", out.to_str().unwrap(), "--json"]);
+    let report = dir.join("report");
+    let (code, stdout, err) = rollguard(&[
+        "calibrate",
+        log,
+        "--out",
+        out.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+        "--json",
+    ]);
     assert_eq!(code, 0, "{err}");
     let j: serde_json::Value = serde_json::from_str(&stdout).unwrap();
     for key in [
@@ -202,6 +210,14 @@ fn calibrate_writes_a_platform_file_assess_accepts() {
         assert!(!j[key].is_null(), "missing {key}: {j}");
     }
     assert_eq!(j["beta_fitted"], true);
+    let md = std::fs::read_to_string(report.join("report.md")).unwrap();
+    assert!(
+        md.contains("Table 2") && md.contains("Table 3") && md.contains("envelope.svg"),
+        "{md}"
+    );
+    assert!(std::fs::read_to_string(report.join("envelope.svg"))
+        .unwrap()
+        .starts_with("<svg"));
     let (code, _, err) = rollguard(&[
         "assess",
         "--platform",

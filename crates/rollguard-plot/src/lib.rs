@@ -1,4 +1,8 @@
-//! A tiny SVG writer for the campaign's plots (no plotting dependency).
+//! # rollguard-plot
+//!
+//! A tiny SVG writer for rollguard's reports (campaign and calibration
+//! plots), so that no plotting stack enters the build.
+#![warn(missing_docs)]
 
 use std::fmt::Write;
 

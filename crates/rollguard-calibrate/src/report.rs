@@ -1,0 +1,181 @@
+//! The calibration report (markdown + SVG): the paper's evidence on the
+//! user's data — Table 2 (measured vs estimated mean turn rate per step),
+//! Table 3 (MSE and maximum point-wise difference per step), Figure 2
+//! (estimated and measured turn rate over time), the fitted Eq. 11 curve over
+//! the per-step maxima, and the held-out coverage.
+
+use std::fmt::Write as _;
+
+use rollguard_plot::{Axes, Svg, PALETTE};
+
+use crate::pipeline::Calibration;
+
+/// Figure 2: measured, model and Eq. 1 turn rate over time for step `k`.
+pub fn turn_rate_svg(c: &Calibration, k: usize) -> String {
+    let mut svg = Svg::new(620.0, 320.0);
+    let Some(s) = c.series.get(k) else {
+        return svg.finish();
+    };
+    let model = c.model_w.get(k).copied().unwrap_or(0.0);
+    let eq1: Vec<f64> = s.du_mps.iter().map(|d| d / c.beta_m).collect();
+    let all = s
+        .w_measured
+        .iter()
+        .chain(&eq1)
+        .chain(std::iter::once(&model))
+        .copied();
+    let (lo, hi) = all.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+        (a.min(x), b.max(x))
+    });
+    let pad = 0.1 * (hi - lo).max(0.1);
+    let t_end = s.t_s.last().copied().unwrap_or(1.0);
+    let t0 = s.t_s.first().copied().unwrap_or(0.0);
+    let ax = Axes {
+        px: (70.0, 40.0, 500.0, 220.0),
+        x: (t0, t_end.max(t0 + 0.1)),
+        y: (lo - pad, hi + pad),
+    };
+    ax.draw(
+        &mut svg,
+        &format!(
+            "step {}: command ({:.2} m/s, {:.2} rad/s)",
+            s.label(),
+            s.cmd.0,
+            s.cmd.1
+        ),
+        "time in step, s",
+        "turn rate, rad/s",
+        6,
+        5,
+    );
+    let line = |ys: &[f64]| -> Vec<(f64, f64)> {
+        s.t_s
+            .iter()
+            .zip(ys)
+            .map(|(t, y)| (ax.sx(*t), ax.sy(*y)))
+            .collect()
+    };
+    svg.polyline(&line(&s.w_measured), PALETTE[0], 1.5);
+    svg.polyline(&line(&eq1), PALETTE[2], 1.2);
+    svg.polyline(&line(&vec![model; s.t_s.len()]), PALETTE[4], 1.2);
+    svg.text(
+        570.0,
+        300.0,
+        "measured (black), Eq. 1 on wheels (blue), model (red)",
+        10.0,
+        "end",
+    );
+    svg.finish()
+}
+
+/// The Eq. 11 envelope over the per-step error statistics.
+pub fn envelope_svg(c: &Calibration, w_max: f64) -> String {
+    let mut svg = Svg::new(620.0, 320.0);
+    let e = c.envelope.coefficients;
+    let f = |x: f64| (e[0] * x * x + e[1] * x + e[2]).max(0.0);
+    let ymax = c
+        .envelope
+        .points
+        .iter()
+        .map(|p| p.1)
+        .chain((0..=20).map(|i| f(w_max * i as f64 / 20.0)))
+        .fold(0.0, f64::max)
+        * 1.1;
+    let ax = Axes {
+        px: (70.0, 40.0, 500.0, 220.0),
+        x: (0.0, w_max),
+        y: (0.0, ymax.max(1e-3)),
+    };
+    ax.draw(
+        &mut svg,
+        "turn-rate error bound (Eq. 11 form) over per-step errors",
+        "|commanded turn rate|, rad/s",
+        "|error|, rad/s",
+        4,
+        5,
+    );
+    let curve: Vec<(f64, f64)> = (0..=50)
+        .map(|i| w_max * i as f64 / 50.0)
+        .map(|x| (ax.sx(x), ax.sy(f(x))))
+        .collect();
+    svg.polyline(&curve, PALETTE[4], 1.5);
+    for (x, y) in &c.envelope.points {
+        svg.rect(ax.sx(*x) - 2.5, ax.sy(*y) - 2.5, 5.0, 5.0, PALETTE[0], 0.9);
+    }
+    svg.finish()
+}
+
+/// The markdown report; `figures` names the SVG files written beside it.
+pub fn markdown(c: &Calibration, source: &str, figures: &[(String, String)]) -> String {
+    let mut m = String::new();
+    let _ = writeln!(m, "# Calibration report\n\nLogs: {source}\n");
+    let _ = writeln!(m, "## Fit\n");
+    if let Some((b, rms, r2)) = c.beta_in_place {
+        let _ = writeln!(
+            m,
+            "- β from in-place steps: {b:.4} m (RMS {rms:.4} rad/s, R² {r2:.3})"
+        );
+    }
+    if let Some((b, rms, r2)) = c.beta_all {
+        let _ = writeln!(
+            m,
+            "- β from all turning steps: {b:.4} m (RMS {rms:.4} rad/s, R² {r2:.3})"
+        );
+    }
+    let _ = writeln!(
+        m,
+        "- β used: {:.4} m{}",
+        c.beta_m,
+        if c.beta_fitted {
+            ""
+        } else {
+            " (base platform's: no plausible fit)"
+        }
+    );
+    if let Some(k) = c.controller_track_multiplier {
+        let _ = writeln!(m, "- controller track multiplier: {k:.4}");
+    }
+    let e = c.envelope.coefficients;
+    let _ = writeln!(
+        m,
+        "- turn-rate error bound: {:.5}·ω² + {:.5}·|ω| + {:.5} rad/s",
+        e[0], e[1], e[2]
+    );
+    let _ = writeln!(
+        m,
+        "- held-out coverage (fit on even steps, test on odd, and back): {:.4}\n",
+        c.heldout_coverage
+    );
+    let _ = writeln!(
+        m,
+        "| predictor of the turn rate | RMS, rad/s | max, rad/s |\n|---|---|---|"
+    );
+    for (name, s) in [
+        ("the command", c.command),
+        ("Eq. 1 on measured wheel speeds", c.kinematic),
+        ("the monitor's model from the command", c.model),
+    ] {
+        let _ = writeln!(m, "| {name} | {:.4} | {:.4} |", s.rms_radps, s.max_radps);
+    }
+    let _ = writeln!(m, "\n## Table 2 — mean turn rate per step\n\nA step the log interrupts with idle rows is shown as its parts (`10`, `10b`).\n\n| step | v_c, m/s | ω_c, rad/s | measured | model | Eq. 1 |\n|---|---|---|---|---|---|");
+    for s in &c.steps {
+        let _ = writeln!(
+            m,
+            "| {} | {:.3} | {:.3} | {:.4} | {:.4} | {:.4} |",
+            s.label, s.cmd.0, s.cmd.1, s.mean_measured, s.mean_model, s.mean_kinematic
+        );
+    }
+    let _ = writeln!(m, "\n## Table 3 — model error per step\n\n| step | MSE, (rad/s)² | max point-wise, rad/s |\n|---|---|---|");
+    for s in &c.steps {
+        let _ = writeln!(
+            m,
+            "| {} | {:.5} | {:.4} |",
+            s.label, s.mse_model, s.max_model
+        );
+    }
+    let _ = writeln!(m, "\n## Figures\n");
+    for (file, caption) in figures {
+        let _ = writeln!(m, "![{caption}]({file})\n\n{caption}\n");
+    }
+    m
+}
