@@ -17,9 +17,16 @@
 #![deny(clippy::unwrap_used, clippy::expect_used)]
 
 mod monitor_file;
+mod node_file;
 mod platform_file;
 
-pub use monitor_file::{parse_settings, RawMonitor, RawMonitorFile};
+pub use monitor_file::{
+    parse_monitor_file, parse_settings, MonitorFile, RawMonitor, RawMonitorFile,
+};
+pub use node_file::{
+    CommandType, FailurePolicy, NodeSettings, RawCommandType, RawFailurePolicy, RawNode,
+    RawTimeouts, RawTopics, Timeouts, Topics,
+};
 pub use platform_file::{parse_platform, RawPlatformFile};
 
 use std::path::{Path, PathBuf};
@@ -78,6 +85,18 @@ pub enum ConfigError {
         /// Which field, what was expected, what was found.
         error: InvalidParam,
     },
+    /// A text value (a name, a topic) is not acceptable.
+    #[error("`{source_name}`: `{field}` must be {expected}, found `{found}`")]
+    InvalidText {
+        /// File path or built-in name.
+        source_name: String,
+        /// Dotted path of the key.
+        field: &'static str,
+        /// What was expected, in words.
+        expected: &'static str,
+        /// The value found.
+        found: String,
+    },
     /// Neither a built-in platform name nor an existing file.
     #[error("unknown platform `{0}`: not a built-in ({builtins}) and no such file", builtins = builtin_names())]
     UnknownPlatform(String),
@@ -108,6 +127,13 @@ pub fn load_platform(name_or_path: &str) -> Result<LoadedPlatform, ConfigError> 
 pub fn load_settings(path: &Path) -> Result<Settings, ConfigError> {
     let text = read(path)?;
     parse_settings(&path.display().to_string(), &text)
+}
+
+/// Loads a whole monitor file: the `[monitor]` settings and the `[node]`
+/// table (see `config/monitor.example.toml`).
+pub fn load_monitor_file(path: &Path) -> Result<MonitorFile, ConfigError> {
+    let text = read(path)?;
+    parse_monitor_file(&path.display().to_string(), &text)
 }
 
 fn read(path: &Path) -> Result<String, ConfigError> {

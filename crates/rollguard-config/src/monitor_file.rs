@@ -8,15 +8,28 @@ use serde::Deserialize;
 
 use rollguard_core::{IndexForm, Mode, ModelKind, Settings};
 
-use crate::{parse_toml, ConfigError};
+use crate::{parse_toml, ConfigError, NodeSettings, RawNode};
 
-/// The whole file. Later sections (topics, QoS) belong to the node.
+/// The whole file: the monitor's settings and, for `rollguard node`, the
+/// `[node]` table.
 #[derive(Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawMonitorFile {
     /// The `[monitor]` table.
     #[serde(default)]
     pub monitor: RawMonitor,
+    /// The `[node]` table.
+    #[serde(default)]
+    pub node: RawNode,
+}
+
+/// A validated monitor file.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MonitorFile {
+    /// The monitor's settings.
+    pub monitor: Settings,
+    /// The node's settings.
+    pub node: NodeSettings,
 }
 
 /// `[monitor]`, key for key.
@@ -112,9 +125,19 @@ impl RawMonitor {
     }
 }
 
+/// Parses and validates a whole monitor file; `source_name` names it in
+/// errors.
+pub fn parse_monitor_file(source_name: &str, text: &str) -> Result<MonitorFile, ConfigError> {
+    let raw = parse_toml::<RawMonitorFile>(source_name, text)?;
+    Ok(MonitorFile {
+        monitor: raw.monitor.into_settings(source_name)?,
+        node: raw.node.into_settings(source_name)?,
+    })
+}
+
 /// Parses and validates monitor-file text; `source_name` names it in errors.
+/// The `[node]` table is validated too, so a file that `rollguard node`
+/// would refuse is refused everywhere.
 pub fn parse_settings(source_name: &str, text: &str) -> Result<Settings, ConfigError> {
-    parse_toml::<RawMonitorFile>(source_name, text)?
-        .monitor
-        .into_settings(source_name)
+    parse_monitor_file(source_name, text).map(|f| f.monitor)
 }

@@ -1,0 +1,28 @@
+//! # rollguard-node
+//!
+//! rollguard between an autonomy stack and a platform, as a ROS 2 node
+//! speaking DDS through the pure-Rust `ros2-client` and `rustdds` crates (no
+//! ROS install needed), and the same logic offline over a recorded bag.
+//!
+//! - [`supervisor`]: input validation, age checks, failure policy and one
+//!   [`rollguard_core::Monitor::step`] per tick, with no transport in it.
+//! - [`msgs`]: the ROS 2 messages as serde structs (CDR field order).
+//!
+//! ```
+//! use rollguard_node::{msgs, supervisor::Supervisor};
+//! let husky = rollguard_config::load_platform("husky").unwrap().platform;
+//! let node = rollguard_config::NodeSettings::default();
+//! let mut s = Supervisor::new(husky, Default::default(), &node, 0).unwrap();
+//! s.on_command(0, None, &msgs::Twist::planar(0.5, 0.0)).unwrap();
+//! s.on_odometry(0, None, &msgs::Twist::planar(0.5, 0.0)).unwrap();
+//! s.on_imu(0, None, &msgs::Quaternion::default()).unwrap();
+//! let tick = s.tick(20_000_000);
+//! assert_eq!(tick.publish.unwrap().v_mps, 0.5); // flat ground: unchanged
+//! ```
+
+#![warn(missing_docs)]
+#![deny(clippy::unwrap_used, clippy::expect_used)]
+#![cfg_attr(test, allow(clippy::unwrap_used, clippy::expect_used))]
+
+pub mod msgs;
+pub mod supervisor;

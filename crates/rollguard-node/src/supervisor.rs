@@ -1,0 +1,729 @@
+//! Everything the node does between a message arriving and a command going
+//! out, with no DDS in it: input validation and counting, age checks against
+//! stamp and arrival, the failure policy, and one call of the core's
+//! [`Monitor::step`] per tick. The ROS node and `rollguard replay` both drive
+//! this, so a bag replays exactly as the node would have decided.
+//!
+//! Times are nanoseconds on one clock (the node: system time, which is what
+//! ROS stamps use; replay: the bag's log time). The monitor's own clock is
+//! seconds since the supervisor was made.
+
+use rollguard_config::{FailurePolicy, NodeSettings, Timeouts};
+use rollguard_core::{
+    Attitude, Decision, MeasuredState, Monitor, Platform, Reason, Settings, SetupError, Twist,
+};
+
+/// Commands or measurements beyond this multiple of the platform's limits
+/// are not plausible and are rejected; between the limit and this they are
+/// saturated to the limit, as the platform's own controller would.
+pub const PLAUSIBLE_FACTOR: f64 = 10.0;
+
+/// A quaternion whose norm is further than this from 1 is rejected.
+pub const QUATERNION_NORM_TOLERANCE: f64 = 0.1;
+
+/// The three inputs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Input {
+    /// `cmd_vel_in`.
+    Command,
+    /// `odom`.
+    Odometry,
+    /// `imu`.
+    Imu,
+}
+
+impl Input {
+    /// Short name used in reason codes and diagnostics keys.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Input::Command => "command",
+            Input::Odometry => "odometry",
+            Input::Imu => "imu",
+        }
+    }
+}
+
+/// Why a message was not used.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum Rejection {
+    /// A field is NaN or infinite.
+    #[error("{input} field `{field}` is not finite ({value})", input = .input.as_str())]
+    NonFinite {
+        /// Which input.
+        input: Input,
+        /// Which field.
+        field: &'static str,
+        /// The value.
+        value: f64,
+    },
+    /// A field is beyond any plausible value.
+    #[error("{input} field `{field}` = {value} is beyond the plausible ±{limit}", input = .input.as_str())]
+    Implausible {
+        /// Which input.
+        input: Input,
+        /// Which field.
+        field: &'static str,
+        /// The value.
+        value: f64,
+        /// The bound.
+        limit: f64,
+    },
+    /// The IMU orientation is not a unit quaternion (all zeros means the IMU
+    /// gives no orientation, REP-145).
+    #[error("imu orientation has norm {norm:.3}, expected 1")]
+    NotUnitQuaternion {
+        /// Its norm.
+        norm: f64,
+    },
+}
+
+/// Why the inputs do not allow a normal tick.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum InputFault {
+    /// No valid message yet.
+    Missing(Input),
+    /// The last valid message is older than its timeout.
+    Stale {
+        /// Which input.
+        input: Input,
+        /// Its age, s (the larger of stamp age and arrival age).
+        age_s: f64,
+    },
+    /// The last command was rejected: stop until a valid one arrives.
+    RejectedCommand,
+}
+
+impl InputFault {
+    /// Machine-readable code.
+    pub fn code(&self) -> &'static str {
+        match self {
+            InputFault::Missing(Input::Command) => "no_command",
+            InputFault::Missing(Input::Odometry) => "no_odometry",
+            InputFault::Missing(Input::Imu) => "no_imu",
+            InputFault::Stale {
+                input: Input::Command,
+                ..
+            } => "stale_command",
+            InputFault::Stale {
+                input: Input::Odometry,
+                ..
+            } => "stale_odometry",
+            InputFault::Stale {
+                input: Input::Imu, ..
+            } => "stale_imu",
+            InputFault::RejectedCommand => "rejected_command",
+        }
+    }
+}
+
+impl std::fmt::Display for InputFault {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            InputFault::Missing(Input::Command) => f.write_str("no command received yet; stop"),
+            InputFault::Missing(i) => write!(f, "no {} received yet; fail-safe brake", i.as_str()),
+            InputFault::Stale {
+                input: Input::Command,
+                age_s,
+            } => write!(f, "command is {age_s:.3} s old; stop"),
+            InputFault::Stale { input, age_s } => {
+                write!(f, "{} is {age_s:.3} s old; fail-safe brake", input.as_str())
+            }
+            InputFault::RejectedCommand => f.write_str("last command was rejected; stop"),
+        }
+    }
+}
+
+/// Per-input counts.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Counts {
+    /// Messages accepted.
+    pub accepted: u64,
+    /// Messages rejected (non-finite, implausible).
+    pub rejected: u64,
+    /// Messages that could not be decoded at all.
+    pub malformed: u64,
+}
+
+/// Counts for all inputs.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Counters {
+    /// `cmd_vel_in`.
+    pub command: Counts,
+    /// `odom`.
+    pub odometry: Counts,
+    /// `imu`.
+    pub imu: Counts,
+}
+
+impl Counters {
+    fn of(&mut self, input: Input) -> &mut Counts {
+        match input {
+            Input::Command => &mut self.command,
+            Input::Odometry => &mut self.odometry,
+            Input::Imu => &mut self.imu,
+        }
+    }
+}
+
+/// `diagnostic_msgs/DiagnosticStatus` levels.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Level {
+    /// Passing, safeable.
+    Ok = 0,
+    /// Limiting, critical, or holding an intervention.
+    Warn = 1,
+    /// Braking.
+    Error = 2,
+    /// An input is missing or stale.
+    Stale = 3,
+}
+
+/// One tick's outcome.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Tick {
+    /// The proposed command after validation (a stop when the command input
+    /// failed), REP-103.
+    pub proposed: Twist,
+    /// The monitor's decision (a fail-safe decision when odometry or IMU
+    /// failed).
+    pub decision: Decision,
+    /// Which input failed, if one did.
+    pub fault: Option<InputFault>,
+    /// What to publish on `cmd_vel_out`; `None` under `stop-publishing`
+    /// while an input has failed.
+    pub publish: Option<Twist>,
+    /// Diagnostic level.
+    pub level: Level,
+}
+
+impl Tick {
+    /// The reason code: the input fault's if there is one, else the
+    /// monitor's.
+    pub fn reason_code(&self) -> &'static str {
+        match &self.fault {
+            Some(f) => f.code(),
+            None => self.decision.reason.code(),
+        }
+    }
+
+    /// The reason in words.
+    pub fn reason_text(&self) -> String {
+        match &self.fault {
+            Some(f) => f.to_string(),
+            None => self.decision.reason.to_string(),
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Latest<T> {
+    value: T,
+    stamp_ns: Option<i64>,
+    arrival_ns: i64,
+}
+
+impl<T> Latest<T> {
+    /// Age, s: the larger of now − stamp (when stamped) and now − arrival.
+    fn age_s(&self, now_ns: i64) -> f64 {
+        let arrival = (now_ns - self.arrival_ns) as f64 * 1e-9;
+        let stamp = self
+            .stamp_ns
+            .map_or(f64::NEG_INFINITY, |s| (now_ns - s) as f64 * 1e-9);
+        arrival.max(stamp).max(0.0)
+    }
+}
+
+/// The node's logic without the transport.
+pub struct Supervisor {
+    monitor: Monitor,
+    limits: (f64, f64),
+    timeouts: Timeouts,
+    on_failure: FailurePolicy,
+    epoch_ns: i64,
+    command: Option<Latest<Twist>>,
+    command_rejected: bool,
+    odometry: Option<Latest<Twist>>,
+    imu: Option<Latest<Attitude>>,
+    counters: Counters,
+    last_rejection: Option<Rejection>,
+}
+
+fn check_finite(input: Input, fields: &[(&'static str, f64)]) -> Result<(), Rejection> {
+    match fields.iter().find(|(_, x)| !x.is_finite()) {
+        Some(&(field, value)) => Err(Rejection::NonFinite {
+            input,
+            field,
+            value,
+        }),
+        None => Ok(()),
+    }
+}
+
+fn check_plausible(
+    input: Input,
+    field: &'static str,
+    value: f64,
+    limit: f64,
+) -> Result<f64, Rejection> {
+    let bound = PLAUSIBLE_FACTOR * limit;
+    if value.abs() > bound {
+        return Err(Rejection::Implausible {
+            input,
+            field,
+            value,
+            limit: bound,
+        });
+    }
+    Ok(value.clamp(-limit, limit))
+}
+
+impl Supervisor {
+    /// A supervisor whose monitor clock starts at `start_ns`.
+    pub fn new(
+        platform: Platform,
+        settings: Settings,
+        node: &NodeSettings,
+        start_ns: i64,
+    ) -> Result<Self, SetupError> {
+        let limits = (platform.limits.v_max_mps, platform.limits.w_max_radps);
+        Ok(Self {
+            monitor: Monitor::new(platform, settings)?,
+            limits,
+            timeouts: node.timeouts,
+            on_failure: node.on_failure,
+            epoch_ns: start_ns,
+            command: None,
+            command_rejected: false,
+            odometry: None,
+            imu: None,
+            counters: Counters::default(),
+            last_rejection: None,
+        })
+    }
+
+    /// The counts so far.
+    pub fn counters(&self) -> Counters {
+        self.counters
+    }
+
+    /// The most recent rejection, for diagnostics.
+    pub fn last_rejection(&self) -> Option<&Rejection> {
+        self.last_rejection.as_ref()
+    }
+
+    /// A message on `input` could not be decoded.
+    pub fn count_malformed(&mut self, input: Input) {
+        self.counters.of(input).malformed += 1;
+    }
+
+    fn accept<T>(&mut self, input: Input, r: Result<T, Rejection>) -> Result<T, Rejection> {
+        match r {
+            Ok(v) => {
+                self.counters.of(input).accepted += 1;
+                Ok(v)
+            }
+            Err(e) => {
+                self.counters.of(input).rejected += 1;
+                self.last_rejection = Some(e.clone());
+                Err(e)
+            }
+        }
+    }
+
+    /// A proposed command: every field of the message must be finite
+    /// (`fields`), forward speed and turn rate plausible. A rejected command
+    /// stops the vehicle until a valid one arrives.
+    pub fn on_command(
+        &mut self,
+        arrival_ns: i64,
+        stamp_ns: Option<i64>,
+        twist: &crate::msgs::Twist,
+    ) -> Result<(), Rejection> {
+        let (v_max, w_max) = self.limits;
+        let r = twist_fields(Input::Command, twist).and_then(|_| {
+            Ok(Twist {
+                v_mps: check_plausible(Input::Command, "linear.x", twist.linear.x, v_max)?,
+                w_radps: check_plausible(Input::Command, "angular.z", twist.angular.z, w_max)?,
+            })
+        });
+        match self.accept(Input::Command, r) {
+            Ok(value) => {
+                self.command = Some(Latest {
+                    value,
+                    stamp_ns,
+                    arrival_ns,
+                });
+                self.command_rejected = false;
+                Ok(())
+            }
+            Err(e) => {
+                self.command_rejected = true;
+                Err(e)
+            }
+        }
+    }
+
+    /// Odometry: the body-frame twist gives the measured speed and turn
+    /// rate.
+    pub fn on_odometry(
+        &mut self,
+        arrival_ns: i64,
+        stamp_ns: Option<i64>,
+        twist: &crate::msgs::Twist,
+    ) -> Result<(), Rejection> {
+        let (v_max, w_max) = self.limits;
+        let r = twist_fields(Input::Odometry, twist).and_then(|_| {
+            // Measured values are not saturated: only implausible ones go.
+            let v = check_plausible(Input::Odometry, "twist.linear.x", twist.linear.x, v_max)
+                .map(|_| twist.linear.x)?;
+            let w = check_plausible(Input::Odometry, "twist.angular.z", twist.angular.z, w_max)
+                .map(|_| twist.angular.z)?;
+            Ok(Twist {
+                v_mps: v,
+                w_radps: w,
+            })
+        });
+        let value = self.accept(Input::Odometry, r)?;
+        self.odometry = Some(Latest {
+            value,
+            stamp_ns,
+            arrival_ns,
+        });
+        Ok(())
+    }
+
+    /// IMU orientation (body in the world frame, z up) gives the terrain
+    /// attitude, the chassis taken to sit on the local plane.
+    pub fn on_imu(
+        &mut self,
+        arrival_ns: i64,
+        stamp_ns: Option<i64>,
+        q: &crate::msgs::Quaternion,
+    ) -> Result<(), Rejection> {
+        let r = check_finite(
+            Input::Imu,
+            &[
+                ("orientation.x", q.x),
+                ("orientation.y", q.y),
+                ("orientation.z", q.z),
+                ("orientation.w", q.w),
+            ],
+        )
+        .and_then(|_| {
+            let norm = (q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w).sqrt();
+            if (norm - 1.0).abs() > QUATERNION_NORM_TOLERANCE {
+                return Err(Rejection::NotUnitQuaternion { norm });
+            }
+            Attitude::from_quaternion(q.x / norm, q.y / norm, q.z / norm, q.w / norm)
+                .map_err(|_| Rejection::NotUnitQuaternion { norm })
+        });
+        let value = self.accept(Input::Imu, r)?;
+        self.imu = Some(Latest {
+            value,
+            stamp_ns,
+            arrival_ns,
+        });
+        Ok(())
+    }
+
+    fn freshness<T: Copy>(
+        latest: &Option<Latest<T>>,
+        input: Input,
+        timeout_s: Option<f64>,
+        now_ns: i64,
+    ) -> Result<(T, f64), InputFault> {
+        let Some(l) = latest else {
+            return Err(InputFault::Missing(input));
+        };
+        let age_s = l.age_s(now_ns);
+        match timeout_s {
+            Some(t) if age_s > t => Err(InputFault::Stale { input, age_s }),
+            _ => Ok((l.value, age_s)),
+        }
+    }
+
+    /// One decision at `now_ns`.
+    pub fn tick(&mut self, now_ns: i64) -> Tick {
+        let now_s = (now_ns - self.epoch_ns) as f64 * 1e-9;
+        let mut fault = None;
+        let proposed = if self.command_rejected {
+            fault = Some(InputFault::RejectedCommand);
+            Twist::ZERO
+        } else {
+            match Self::freshness(&self.command, Input::Command, self.timeouts.cmd_s, now_ns) {
+                Ok((c, _)) => c,
+                Err(f) => {
+                    fault = Some(f);
+                    Twist::ZERO
+                }
+            }
+        };
+        let odom = Self::freshness(
+            &self.odometry,
+            Input::Odometry,
+            self.timeouts.odom_s,
+            now_ns,
+        );
+        let imu = Self::freshness(&self.imu, Input::Imu, self.timeouts.imu_s, now_ns);
+        let decision = match (odom, imu) {
+            (Ok((twist, odom_age_s)), Ok((attitude, imu_age_s))) => {
+                let state = MeasuredState {
+                    twist,
+                    attitude,
+                    stamp_s: now_s - odom_age_s.max(imu_age_s),
+                };
+                self.monitor.step(now_s, &state, proposed)
+            }
+            (Err(f), _) | (_, Err(f)) => {
+                // A measurement fault outranks a command fault: it is why the
+                // monitor cannot judge at all.
+                fault = Some(f);
+                let age_s = match f {
+                    InputFault::Stale { age_s, .. } => age_s,
+                    _ => f64::INFINITY,
+                };
+                Decision::fail_safe(Reason::StaleState { age_s })
+            }
+        };
+        let publish = match (fault, self.on_failure) {
+            (Some(_), FailurePolicy::StopPublishing) => None,
+            _ => Some(decision.output),
+        };
+        let level = match (&fault, decision.action) {
+            (Some(InputFault::Missing(Input::Command)), _) => Level::Ok,
+            (
+                Some(InputFault::Stale {
+                    input: Input::Command,
+                    ..
+                }),
+                _,
+            ) => Level::Warn,
+            (Some(InputFault::RejectedCommand), _) => Level::Error,
+            (Some(_), _) => Level::Stale,
+            (None, rollguard_core::Action::Pass) => {
+                if decision.class == rollguard_core::Class::Safeable {
+                    Level::Ok
+                } else {
+                    Level::Warn
+                }
+            }
+            (None, rollguard_core::Action::Limit) => Level::Warn,
+            (None, rollguard_core::Action::Brake) => Level::Error,
+        };
+        Tick {
+            proposed,
+            decision,
+            fault,
+            publish,
+            level,
+        }
+    }
+}
+
+fn twist_fields(input: Input, t: &crate::msgs::Twist) -> Result<(), Rejection> {
+    check_finite(
+        input,
+        &[
+            ("linear.x", t.linear.x),
+            ("linear.y", t.linear.y),
+            ("linear.z", t.linear.z),
+            ("angular.x", t.angular.x),
+            ("angular.y", t.angular.y),
+            ("angular.z", t.angular.z),
+        ],
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::msgs;
+    use rollguard_core::{Action, Class};
+
+    const MS: i64 = 1_000_000;
+
+    fn husky() -> Platform {
+        rollguard_config::load_platform("husky").unwrap().platform
+    }
+
+    fn sup(policy: FailurePolicy) -> Supervisor {
+        let node = NodeSettings {
+            on_failure: policy,
+            ..NodeSettings::default()
+        };
+        Supervisor::new(husky(), Settings::default(), &node, 0).unwrap()
+    }
+
+    fn level_quat() -> msgs::Quaternion {
+        msgs::Quaternion::default()
+    }
+
+    /// Roll of `deg` about the body x axis: the left side up, a side slope.
+    fn side_slope_quat(deg: f64) -> msgs::Quaternion {
+        let h = deg.to_radians() / 2.0;
+        msgs::Quaternion {
+            x: h.sin(),
+            y: 0.0,
+            z: 0.0,
+            w: h.cos(),
+        }
+    }
+
+    fn feed(s: &mut Supervisor, t_ns: i64, cmd: (f64, f64), meas: (f64, f64), q: msgs::Quaternion) {
+        s.on_command(t_ns, Some(t_ns), &msgs::Twist::planar(cmd.0, cmd.1))
+            .unwrap();
+        s.on_odometry(t_ns, Some(t_ns), &msgs::Twist::planar(meas.0, meas.1))
+            .unwrap();
+        s.on_imu(t_ns, Some(t_ns), &q).unwrap();
+    }
+
+    #[test]
+    fn flat_ground_passes_the_command_through_unchanged() {
+        let mut s = sup(FailurePolicy::PublishZero);
+        feed(&mut s, 10 * MS, (0.5, 0.3), (0.5, 0.3), level_quat());
+        let t = s.tick(20 * MS);
+        assert_eq!(t.fault, None);
+        assert_eq!(t.decision.action, Action::Pass);
+        assert_eq!(
+            t.publish,
+            Some(Twist {
+                v_mps: 0.5,
+                w_radps: 0.3
+            })
+        );
+        assert_eq!(t.level, Level::Ok);
+    }
+
+    #[test]
+    fn steep_side_slope_with_a_hard_turn_is_braked() {
+        let mut s = sup(FailurePolicy::PublishZero);
+        feed(
+            &mut s,
+            10 * MS,
+            (1.0, 2.0),
+            (1.0, 2.0),
+            side_slope_quat(45.0),
+        );
+        let t = s.tick(20 * MS);
+        assert_eq!(t.decision.action, Action::Brake);
+        assert_ne!(t.decision.class, Class::Safeable);
+        assert_eq!(t.publish, Some(Twist::ZERO));
+        assert_eq!(t.level, Level::Error);
+    }
+
+    #[test]
+    fn stale_command_becomes_a_stop() {
+        let mut s = sup(FailurePolicy::PublishZero);
+        feed(&mut s, 0, (0.5, 0.0), (0.5, 0.0), level_quat());
+        // Fresh measurements, command 0.6 s old (timeout 0.5 s).
+        s.on_odometry(600 * MS, Some(600 * MS), &msgs::Twist::planar(0.5, 0.0))
+            .unwrap();
+        s.on_imu(600 * MS, Some(600 * MS), &level_quat()).unwrap();
+        let t = s.tick(600 * MS);
+        assert!(matches!(
+            t.fault,
+            Some(InputFault::Stale {
+                input: Input::Command,
+                ..
+            })
+        ));
+        assert_eq!(t.proposed, Twist::ZERO);
+        assert_eq!(t.publish, Some(Twist::ZERO));
+        assert_eq!(t.reason_code(), "stale_command");
+    }
+
+    #[test]
+    fn stale_odometry_fails_safe_and_stop_publishing_goes_silent() {
+        let mut s = sup(FailurePolicy::StopPublishing);
+        feed(&mut s, 0, (0.5, 0.0), (0.5, 0.0), level_quat());
+        s.on_command(300 * MS, None, &msgs::Twist::planar(0.5, 0.0))
+            .unwrap();
+        s.on_imu(300 * MS, None, &level_quat()).unwrap();
+        let t = s.tick(300 * MS);
+        assert_eq!(t.reason_code(), "stale_odometry");
+        assert_eq!(t.decision.action, Action::Brake);
+        assert_eq!(t.publish, None);
+        assert_eq!(t.level, Level::Stale);
+    }
+
+    #[test]
+    fn an_old_stamp_is_stale_even_when_the_message_just_arrived() {
+        let mut s = sup(FailurePolicy::PublishZero);
+        feed(&mut s, 1000 * MS, (0.5, 0.0), (0.5, 0.0), level_quat());
+        s.on_imu(1000 * MS, Some(100 * MS), &level_quat()).unwrap();
+        let t = s.tick(1000 * MS);
+        assert_eq!(t.reason_code(), "stale_imu");
+    }
+
+    #[test]
+    fn non_finite_command_is_rejected_counted_and_stops_the_vehicle() {
+        let mut s = sup(FailurePolicy::PublishZero);
+        feed(&mut s, 0, (0.5, 0.0), (0.5, 0.0), level_quat());
+        let bad = msgs::Twist::planar(f64::NAN, 0.0);
+        let e = s.on_command(MS, None, &bad).unwrap_err();
+        assert!(e.to_string().contains("linear.x"), "{e}");
+        let t = s.tick(2 * MS);
+        assert_eq!(t.reason_code(), "rejected_command");
+        assert_eq!(t.publish, Some(Twist::ZERO));
+        assert_eq!(s.counters().command.rejected, 1);
+        // A valid command releases it.
+        s.on_command(3 * MS, None, &msgs::Twist::planar(0.5, 0.0))
+            .unwrap();
+        assert_eq!(s.tick(4 * MS).fault, None);
+    }
+
+    #[test]
+    fn commands_beyond_the_limits_are_saturated_and_implausible_ones_rejected() {
+        let mut s = sup(FailurePolicy::PublishZero);
+        feed(&mut s, 0, (0.0, 0.0), (0.0, 0.0), level_quat());
+        s.on_command(MS, None, &msgs::Twist::planar(1.5, 0.0))
+            .unwrap();
+        let t = s.tick(2 * MS);
+        assert_eq!(t.proposed.v_mps, husky().limits.v_max_mps);
+        assert!(s
+            .on_command(MS, None, &msgs::Twist::planar(1e6, 0.0))
+            .is_err());
+    }
+
+    #[test]
+    fn zero_quaternion_means_no_orientation_and_is_rejected() {
+        let mut s = sup(FailurePolicy::PublishZero);
+        let zero = msgs::Quaternion {
+            x: 0.0,
+            y: 0.0,
+            z: 0.0,
+            w: 0.0,
+        };
+        s.on_odometry(0, None, &msgs::Twist::planar(0.0, 0.0)).unwrap();
+        assert!(matches!(
+            s.on_imu(0, None, &zero),
+            Err(Rejection::NotUnitQuaternion { .. })
+        ));
+        assert_eq!(s.tick(MS).reason_code(), "no_imu");
+    }
+
+    #[test]
+    fn zero_timeout_disables_the_age_check() {
+        let node = NodeSettings {
+            timeouts: Timeouts {
+                cmd_s: None,
+                odom_s: None,
+                imu_s: None,
+            },
+            ..NodeSettings::default()
+        };
+        let mut settings = Settings::default();
+        settings.max_state_age_s = 0.0;
+        let mut s = Supervisor::new(husky(), settings, &node, 0).unwrap();
+        feed(&mut s, 0, (0.5, 0.0), (0.5, 0.0), level_quat());
+        let t = s.tick(100_000 * MS);
+        assert_eq!(t.fault, None);
+        assert_eq!(
+            t.publish,
+            Some(Twist {
+                v_mps: 0.5,
+                w_radps: 0.0
+            })
+        );
+    }
+}
