@@ -311,7 +311,7 @@ impl RawNode {
         }
         let timeout = |v: Option<f64>, default: Option<f64>, field: &'static str| match v {
             None => Ok(default),
-            Some(s) if s == 0.0 => Ok(None),
+            Some(0.0) => Ok(None),
             Some(s) if s.is_finite() && (0.001..=60.0).contains(&s) => Ok(Some(s)),
             Some(s) => Err(number_error(
                 source_name,
@@ -350,6 +350,7 @@ impl RawNode {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 

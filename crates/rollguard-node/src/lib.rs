@@ -24,5 +24,7 @@
 #![deny(clippy::unwrap_used, clippy::expect_used)]
 #![cfg_attr(test, allow(clippy::unwrap_used, clippy::expect_used))]
 
+pub mod dds;
+pub mod interfaces;
 pub mod msgs;
 pub mod supervisor;

@@ -694,7 +694,8 @@ mod tests {
             z: 0.0,
             w: 0.0,
         };
-        s.on_odometry(0, None, &msgs::Twist::planar(0.0, 0.0)).unwrap();
+        s.on_odometry(0, None, &msgs::Twist::planar(0.0, 0.0))
+            .unwrap();
         assert!(matches!(
             s.on_imu(0, None, &zero),
             Err(Rejection::NotUnitQuaternion { .. })
@@ -712,8 +713,10 @@ mod tests {
             },
             ..NodeSettings::default()
         };
-        let mut settings = Settings::default();
-        settings.max_state_age_s = 0.0;
+        let settings = Settings {
+            max_state_age_s: 0.0,
+            ..Settings::default()
+        };
         let mut s = Supervisor::new(husky(), settings, &node, 0).unwrap();
         feed(&mut s, 0, (0.5, 0.0), (0.5, 0.0), level_quat());
         let t = s.tick(100_000 * MS);

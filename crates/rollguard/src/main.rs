@@ -10,6 +10,7 @@ mod args;
 mod assess;
 mod calibrate;
 mod campaign;
+mod node;
 mod output;
 mod settings_args;
 
@@ -24,8 +25,10 @@ USAGE:
 COMMANDS:
     campaign  Run a scenario's simulated trials in every monitor mode (the main job)
     sim       Run one simulated trial
-    calibrate Fit beta and the error envelope from logs (partial; see --help)
+    calibrate Fit beta, the turn gain and the error envelope from logs; write a platform file
     assess    Evaluate one monitor decision on a plane (see `rollguard assess --help`)
+    node      Run the monitor as a ROS 2 node between autonomy and platform
+    replay    Run the monitor over a recorded ROS 2 bag (MCAP) as if it had been in the loop
     help      Print this message
 
 EXIT CODES:
@@ -67,6 +70,7 @@ fn main() -> ExitCode {
         Some("campaign") => campaign::run(rest),
         Some("calibrate") => calibrate::run(rest),
         Some("sim") => campaign::run_sim(rest),
+        Some("node") => node::run(rest),
         Some("help" | "--help" | "-h") => {
             print!("{USAGE}");
             Ok(())

@@ -1,0 +1,474 @@
+//! The ROS 2 node: DDS through `ros2-client`/`rustdds`, one thread, a
+//! `mio` poll over the three subscriptions with the tick timer as its
+//! timeout. A new command is decided and published at once (so the added
+//! latency is the monitor's, not the timer's); the timer ticks at the
+//! configured rate whether or not commands arrive, so stale inputs are
+//! caught and the platform keeps getting stops.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+use mio::{Events, Poll, PollOpt, Ready, Token};
+use ros2_client::ros2::{policy, QosPolicies, QosPolicyBuilder};
+use ros2_client::{
+    Context, ContextOptions, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher,
+    Subscription,
+};
+use serde::{de::DeserializeOwned, Serialize};
+
+use rollguard_config::{CommandType, NodeSettings};
+use rollguard_core::{Platform, Settings};
+
+use crate::msgs::{
+    DiagnosticArray, DiagnosticStatus, Header, Imu, KeyValue, MonitorState, Odometry, Time, Twist,
+    TwistStamped,
+};
+use crate::supervisor::{Input, Supervisor, Tick};
+
+/// Why the node could not start or stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum NodeError {
+    /// The monitor could not be built from the platform and settings.
+    #[error("monitor setup: {0:?}")]
+    Setup(rollguard_core::SetupError),
+    /// The interface guard refused.
+    #[error(transparent)]
+    Interfaces(#[from] crate::interfaces::InterfaceError),
+    /// A name is not a valid ROS name.
+    #[error("ROS name `{name}`: {message}")]
+    Name {
+        /// The name.
+        name: String,
+        /// ros2-client's message.
+        message: String,
+    },
+    /// DDS could not create an entity.
+    #[error("DDS: {0}")]
+    Dds(String),
+    /// Polling failed.
+    #[error("poll: {0}")]
+    Poll(#[from] std::io::Error),
+}
+
+fn dds<E: std::fmt::Debug>(what: &str) -> impl FnOnce(E) -> NodeError + '_ {
+    move |e| NodeError::Dds(format!("{what}: {e:?}"))
+}
+
+/// ROS 2's default QoS (rmw_qos_profile_default): reliable, volatile,
+/// keep-last 10.
+pub fn default_qos() -> QosPolicies {
+    QosPolicyBuilder::new()
+        .reliability(policy::Reliability::Reliable {
+            max_blocking_time: ros2_client::ros2::Duration::from_millis(100),
+        })
+        .durability(policy::Durability::Volatile)
+        .history(policy::History::KeepLast { depth: 10 })
+        .build()
+}
+
+/// ROS 2's sensor-data QoS (rmw_qos_profile_sensor_data): best effort,
+/// volatile, keep-last 5.
+pub fn sensor_qos() -> QosPolicies {
+    QosPolicyBuilder::new()
+        .reliability(policy::Reliability::BestEffort)
+        .durability(policy::Durability::Volatile)
+        .history(policy::History::KeepLast { depth: 5 })
+        .build()
+}
+
+/// System time, ns since the epoch: the clock ROS stamps use.
+pub fn now_ns() -> i64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos().min(i64::MAX as u128) as i64)
+}
+
+/// The DDS domain: the setting, else `ROS_DOMAIN_ID` (ros2-client does not
+/// read it), else 0. A `ROS_DOMAIN_ID` that is not a number in [0, 232] is
+/// an error, not silently 0.
+pub fn domain_id(setting: Option<u16>, env: Option<&str>) -> Result<u16, String> {
+    if let Some(d) = setting {
+        return Ok(d);
+    }
+    match env.map(str::trim) {
+        None | Some("") => Ok(0),
+        Some(s) => match s.parse::<u16>() {
+            Ok(d) if d <= 232 => Ok(d),
+            _ => Err(format!(
+                "ROS_DOMAIN_ID must be a number in [0, 232], found `{s}`"
+            )),
+        },
+    }
+}
+
+enum CmdSub {
+    Stamped(Subscription<TwistStamped>),
+    Plain(Subscription<Twist>),
+}
+
+enum CmdPub {
+    Stamped(Publisher<TwistStamped>),
+    Plain(Publisher<Twist>),
+}
+
+/// Counts of what the node published.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Published {
+    /// Messages on `cmd_vel_out`.
+    pub commands: u64,
+    /// Ticks.
+    pub ticks: u64,
+    /// Publish calls that failed.
+    pub failed: u64,
+}
+
+/// The absolute ROS name of `topic` in `namespace`. ros2-client 0.8.2
+/// resolves a relative name in the root namespace `/` to `rt//name`, which
+/// no other DDS participant uses, so the node resolves names itself and hands
+/// ros2-client absolute ones.
+pub fn resolve_topic(namespace: &str, topic: &str) -> String {
+    if topic.starts_with('/') {
+        return topic.to_string();
+    }
+    let ns = namespace.trim_end_matches('/');
+    if ns.is_empty() {
+        format!("/{topic}")
+    } else if ns.starts_with('/') {
+        format!("{ns}/{topic}")
+    } else {
+        format!("/{ns}/{topic}")
+    }
+}
+
+fn topic(
+    node: &mut Node,
+    name: &str,
+    pkg: &str,
+    ty: &str,
+    qos: &QosPolicies,
+) -> Result<ros2_client::rustdds::Topic, NodeError> {
+    let name = &resolve_topic(node.namespace(), name);
+    let n = Name::parse(name).map_err(|e| NodeError::Name {
+        name: name.to_string(),
+        message: format!("{e:?}"),
+    })?;
+    node.create_topic(&n, MessageTypeName::new(pkg, ty), qos)
+        .map_err(dds("create topic"))
+}
+
+fn subscribe<M: 'static + DeserializeOwned>(
+    node: &mut Node,
+    name: &str,
+    pkg: &str,
+    ty: &str,
+    qos: &QosPolicies,
+) -> Result<Subscription<M>, NodeError> {
+    let t = topic(node, name, pkg, ty, qos)?;
+    node.create_subscription::<M>(&t, Some(qos.clone()))
+        .map_err(dds("create subscription"))
+}
+
+fn advertise<M: Serialize>(
+    node: &mut Node,
+    name: &str,
+    pkg: &str,
+    ty: &str,
+    qos: &QosPolicies,
+) -> Result<Publisher<M>, NodeError> {
+    let t = topic(node, name, pkg, ty, qos)?;
+    node.create_publisher::<M>(&t, Some(qos.clone()))
+        .map_err(dds("create publisher"))
+}
+
+/// Drains a subscription (at most `cap` samples, so a flood cannot starve
+/// the timer), handing each to `f`; a sample that does not decode is
+/// counted as malformed and skipped.
+fn drain<M: 'static + DeserializeOwned>(
+    sub: &Subscription<M>,
+    sup: &mut Supervisor,
+    input: Input,
+    cap: usize,
+    mut f: impl FnMut(&mut Supervisor, M),
+) -> usize {
+    let mut n = 0;
+    for _ in 0..cap {
+        match sub.take() {
+            Ok(Some((m, _info))) => {
+                f(sup, m);
+                n += 1;
+            }
+            Ok(None) => break,
+            Err(_) => sup.count_malformed(input),
+        }
+    }
+    n
+}
+
+fn stamp_of(t: Time) -> Option<i64> {
+    (!t.is_zero()).then(|| t.to_ns())
+}
+
+fn state_msg(tick: &Tick, stamp: Time) -> MonitorState {
+    let d = &tick.decision;
+    MonitorState {
+        header: Header {
+            stamp,
+            frame_id: String::new(),
+        },
+        safety_class: d.class.as_str().into(),
+        action: d.action.as_str().into(),
+        limit_scale: d.limit_scale,
+        peak_index: d.peak_index,
+        peak_side: d.peak_side.as_str().into(),
+        output_peak_index: d.output_peak_index,
+        index_now: d.index_now,
+        margin: d.margin,
+        time_to_limit_s: d.time_to_limit_s.unwrap_or(f64::NAN),
+        reason_code: tick.reason_code().into(),
+        reason: tick.reason_text(),
+        command_in: Twist::planar(tick.proposed.v_mps, tick.proposed.w_radps),
+        command_out: Twist::planar(d.output.v_mps, d.output.w_radps),
+    }
+}
+
+fn diagnostics_msg(tick: &Tick, sup: &Supervisor, node_name: &str, stamp: Time) -> DiagnosticArray {
+    let d = &tick.decision;
+    let c = sup.counters();
+    let kv = |k: &str, v: String| KeyValue {
+        key: k.into(),
+        value: v,
+    };
+    let mut values = vec![
+        kv("class", d.class.as_str().into()),
+        kv("action", d.action.as_str().into()),
+        kv("peak_index", format!("{:.4}", d.peak_index)),
+        kv("index_now", format!("{:.4}", d.index_now)),
+        kv("margin", format!("{:.4}", d.margin)),
+        kv(
+            "time_to_limit_s",
+            d.time_to_limit_s
+                .map_or("none".into(), |t| format!("{t:.3}")),
+        ),
+        kv("limit_scale", format!("{:.3}", d.limit_scale)),
+        kv("reason_code", tick.reason_code().into()),
+        kv("reason", tick.reason_text()),
+    ];
+    for (name, counts) in [
+        ("command", c.command),
+        ("odometry", c.odometry),
+        ("imu", c.imu),
+    ] {
+        values.push(kv(&format!("{name}_accepted"), counts.accepted.to_string()));
+        values.push(kv(&format!("{name}_rejected"), counts.rejected.to_string()));
+        values.push(kv(
+            &format!("{name}_malformed"),
+            counts.malformed.to_string(),
+        ));
+    }
+    if let Some(r) = sup.last_rejection() {
+        values.push(kv("last_rejection", r.to_string()));
+    }
+    DiagnosticArray {
+        header: Header {
+            stamp,
+            frame_id: String::new(),
+        },
+        status: vec![DiagnosticStatus {
+            level: tick.level as u8,
+            name: format!("{node_name}: rollover monitor"),
+            message: tick.reason_text(),
+            hardware_id: String::new(),
+            values,
+        }],
+    }
+}
+
+/// Runs the node until `stop` is set. `ready` is called once every DDS
+/// entity exists (the binary prints the topic table then).
+pub fn run(
+    platform: Platform,
+    settings: Settings,
+    node_settings: &NodeSettings,
+    domain: u16,
+    stop: &AtomicBool,
+    ready: impl FnOnce(&[String]),
+) -> Result<Published, NodeError> {
+    let interfaces = crate::interfaces::check(&node_settings.interfaces)?;
+    let mut sup =
+        Supervisor::new(platform, settings, node_settings, now_ns()).map_err(NodeError::Setup)?;
+    let ctx =
+        Context::with_options(ContextOptions::new().domain_id(domain)).map_err(dds("context"))?;
+    let node_name = NodeName::new(&node_settings.namespace, &node_settings.name).map_err(|e| {
+        NodeError::Name {
+            name: format!("{}/{}", node_settings.namespace, node_settings.name),
+            message: format!("{e:?}"),
+        }
+    })?;
+    let mut node = ctx
+        .new_node(node_name, NodeOptions::new().enable_rosout(false))
+        .map_err(dds("node"))?;
+    let t = &node_settings.topics;
+    let (qos, sensor) = (default_qos(), sensor_qos());
+    let cmd_sub = match node_settings.command_type {
+        CommandType::TwistStamped => CmdSub::Stamped(subscribe(
+            &mut node,
+            &t.cmd_in,
+            "geometry_msgs",
+            "TwistStamped",
+            &qos,
+        )?),
+        CommandType::Twist => CmdSub::Plain(subscribe(
+            &mut node,
+            &t.cmd_in,
+            "geometry_msgs",
+            "Twist",
+            &qos,
+        )?),
+    };
+    let cmd_pub = match node_settings.command_type {
+        CommandType::TwistStamped => CmdPub::Stamped(advertise(
+            &mut node,
+            &t.cmd_out,
+            "geometry_msgs",
+            "TwistStamped",
+            &qos,
+        )?),
+        CommandType::Twist => CmdPub::Plain(advertise(
+            &mut node,
+            &t.cmd_out,
+            "geometry_msgs",
+            "Twist",
+            &qos,
+        )?),
+    };
+    let odom_sub: Subscription<Odometry> =
+        subscribe(&mut node, &t.odom, "nav_msgs", "Odometry", &qos)?;
+    let imu_sub: Subscription<Imu> = subscribe(&mut node, &t.imu, "sensor_msgs", "Imu", &sensor)?;
+    let diag_pub: Publisher<DiagnosticArray> = advertise(
+        &mut node,
+        &t.diagnostics,
+        "diagnostic_msgs",
+        "DiagnosticArray",
+        &qos,
+    )?;
+    let state_pub: Publisher<MonitorState> =
+        advertise(&mut node, &t.state, "rollguard_msgs", "MonitorState", &qos)?;
+
+    // The spinner keeps the node visible in the ROS graph (ros_discovery_info).
+    let spinner = node.spinner().map_err(dds("spinner"))?;
+    std::thread::Builder::new()
+        .name("ros2-spinner".into())
+        .spawn(move || {
+            let _ = futures::executor::block_on(spinner.spin());
+        })?;
+
+    let poll = Poll::new()?;
+    const CMD: Token = Token(0);
+    const ODOM: Token = Token(1);
+    const IMU: Token = Token(2);
+    match &cmd_sub {
+        CmdSub::Stamped(s) => poll.register(s, CMD, Ready::readable(), PollOpt::edge())?,
+        CmdSub::Plain(s) => poll.register(s, CMD, Ready::readable(), PollOpt::edge())?,
+    }
+    poll.register(&odom_sub, ODOM, Ready::readable(), PollOpt::edge())?;
+    poll.register(&imu_sub, IMU, Ready::readable(), PollOpt::edge())?;
+    ready(&interfaces);
+
+    let period = Duration::from_secs_f64(1.0 / node_settings.rate_hz);
+    let mut next_tick = Instant::now() + period;
+    let mut events = Events::with_capacity(16);
+    let mut out = Published::default();
+    let mut last_frame = String::new();
+    const CAP: usize = 256;
+    while !stop.load(Ordering::Relaxed) {
+        let wait = next_tick.saturating_duration_since(Instant::now());
+        // Wake at least every 100 ms to notice `stop`.
+        poll.poll(&mut events, Some(wait.min(Duration::from_millis(100))))?;
+        // Drain everything on every wake: edge-triggered readiness is only a
+        // hint, and measurements must be current before a command is decided.
+        drain(&odom_sub, &mut sup, Input::Odometry, CAP, |s, m| {
+            let _ = s.on_odometry(now_ns(), stamp_of(m.header.stamp), &m.twist.twist);
+        });
+        drain(&imu_sub, &mut sup, Input::Imu, CAP, |s, m| {
+            let _ = s.on_imu(now_ns(), stamp_of(m.header.stamp), &m.orientation);
+        });
+        let new_cmds = match &cmd_sub {
+            CmdSub::Stamped(sub) => drain(sub, &mut sup, Input::Command, CAP, |s, m| {
+                last_frame = m.header.frame_id.clone();
+                let _ = s.on_command(now_ns(), stamp_of(m.header.stamp), &m.twist);
+            }),
+            CmdSub::Plain(sub) => drain(sub, &mut sup, Input::Command, CAP, |s, m| {
+                let _ = s.on_command(now_ns(), None, &m);
+            }),
+        };
+        let timer_due = Instant::now() >= next_tick;
+        if new_cmds == 0 && !timer_due {
+            continue;
+        }
+        if timer_due {
+            next_tick += period;
+            if next_tick < Instant::now() {
+                next_tick = Instant::now() + period; // fell behind: skip, do not burst
+            }
+        }
+        let now = now_ns();
+        let tick = sup.tick(now);
+        out.ticks += 1;
+        let stamp = Time::from_ns(now);
+        if let Some(cmd) = tick.publish {
+            let twist = Twist::planar(cmd.v_mps, cmd.w_radps);
+            let ok = match &cmd_pub {
+                CmdPub::Stamped(p) => p
+                    .publish(TwistStamped {
+                        header: Header {
+                            stamp,
+                            frame_id: last_frame.clone(),
+                        },
+                        twist,
+                    })
+                    .is_ok(),
+                CmdPub::Plain(p) => p.publish(twist).is_ok(),
+            };
+            if ok {
+                out.commands += 1;
+            } else {
+                out.failed += 1;
+            }
+        }
+        if state_pub.publish(state_msg(&tick, stamp)).is_err() {
+            out.failed += 1;
+        }
+        if timer_due
+            && diag_pub
+                .publish(diagnostics_msg(&tick, &sup, &node_settings.name, stamp))
+                .is_err()
+        {
+            out.failed += 1;
+        }
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn relative_topics_in_the_root_namespace_have_one_slash() {
+        assert_eq!(resolve_topic("/", "cmd_vel_in"), "/cmd_vel_in");
+        assert_eq!(resolve_topic("/", "rollguard/state"), "/rollguard/state");
+        assert_eq!(resolve_topic("/husky", "odom"), "/husky/odom");
+        assert_eq!(resolve_topic("/husky/", "odom"), "/husky/odom");
+        assert_eq!(resolve_topic("/husky", "/diagnostics"), "/diagnostics");
+    }
+
+    #[test]
+    fn domain_comes_from_the_setting_then_the_environment_then_zero() {
+        assert_eq!(domain_id(Some(7), Some("3")), Ok(7));
+        assert_eq!(domain_id(None, Some("3")), Ok(3));
+        assert_eq!(domain_id(None, Some("")), Ok(0));
+        assert_eq!(domain_id(None, None), Ok(0));
+        assert!(domain_id(None, Some("abc")).is_err());
+        assert!(domain_id(None, Some("300")).is_err());
+    }
+}

@@ -1,0 +1,146 @@
+//! `rollguard node`: the ROS 2 node between autonomy and platform.
+
+use std::ffi::OsString;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use anyhow::Result;
+use rollguard_config::{CommandType, MonitorFile, NodeSettings};
+
+use crate::{args, UsageError};
+
+const HELP: &str = "\
+rollguard node — the monitor as a ROS 2 node (DDS, no ROS install needed)
+
+USAGE:
+    rollguard node [--platform NAME|FILE] [--config monitor.toml] [--domain-id N]
+                   [--name NAME] [--namespace NS]
+
+OPTIONS:
+    --platform P     built-in name (husky, husky-gazebo, jackal) or a platform file [default: husky]
+    --config FILE    monitor and node settings (config/monitor.example.toml documents every key)
+    --domain-id N    DDS domain [default: [node] domain_id, else ROS_DOMAIN_ID, else 0]
+    --name NAME      node name [default: [node] name, `rollguard`]
+    --namespace NS   node namespace [default: [node] namespace, `/`]
+
+Subscribes to cmd_vel_in (TwistStamped, or Twist), odom (Odometry), imu (Imu);
+publishes cmd_vel_out, /diagnostics and rollguard/state every tick. Runs until
+SIGINT or SIGTERM.
+
+Exit 0 on a signal; 1 if DDS fails; 2 on bad arguments or a bad platform,
+configuration file or ROS_DOMAIN_ID, before anything is published.
+";
+
+static STOP: AtomicBool = AtomicBool::new(false);
+
+#[cfg(unix)]
+extern "C" fn on_signal(_: libc::c_int) {
+    STOP.store(true, Ordering::Relaxed);
+}
+
+/// Runs the subcommand.
+pub fn run(argv: Vec<OsString>) -> Result<()> {
+    let mut p = lexopt::Parser::from_args(argv);
+    let mut platform = "husky".to_string();
+    let mut config = None;
+    let (mut domain, mut name, mut namespace) = (None, None, None);
+    while let Some(opt) = args::next(&mut p)? {
+        let n = args::long_name(&opt)?;
+        match n.as_str() {
+            "platform" => platform = args::string(&mut p, &n)?,
+            "config" => config = Some(args::string(&mut p, &n)?),
+            "domain-id" => {
+                let d = args::number(&mut p, &n)?;
+                if !(0.0..=232.0).contains(&d) || d.fract() != 0.0 {
+                    return Err(UsageError(format!(
+                        "--domain-id must be an integer in [0, 232], found {d}"
+                    ))
+                    .into());
+                }
+                domain = Some(d as u16);
+            }
+            "name" => name = Some(args::string(&mut p, &n)?),
+            "namespace" => namespace = Some(args::string(&mut p, &n)?),
+            "help" => {
+                print!("{HELP}");
+                return Ok(());
+            }
+            _ => return Err(opt.unexpected()),
+        }
+    }
+    let loaded = rollguard_config::load_platform(&platform)?;
+    let file = match &config {
+        Some(path) => rollguard_config::load_monitor_file(std::path::Path::new(path))?,
+        None => MonitorFile {
+            monitor: Default::default(),
+            node: NodeSettings::default(),
+        },
+    };
+    let mut node = file.node;
+    // Command-line names go through the same validation as the file's.
+    if name.is_some() || namespace.is_some() {
+        let raw = rollguard_config::RawNode {
+            name: Some(name.unwrap_or(node.name.clone())),
+            namespace: Some(namespace.unwrap_or(node.namespace.clone())),
+            ..Default::default()
+        };
+        let checked = raw.into_settings("command line")?;
+        node.name = checked.name;
+        node.namespace = checked.namespace;
+    }
+    let env = std::env::var("ROS_DOMAIN_ID").ok();
+    let domain = rollguard_node::dds::domain_id(domain.or(node.domain_id), env.as_deref())
+        .map_err(UsageError)?;
+    #[cfg(unix)]
+    unsafe {
+        // SAFETY: the handler only stores to an atomic.
+        libc::signal(
+            libc::SIGINT,
+            on_signal as extern "C" fn(libc::c_int) as *const () as libc::sighandler_t,
+        );
+        libc::signal(
+            libc::SIGTERM,
+            on_signal as extern "C" fn(libc::c_int) as *const () as libc::sighandler_t,
+        );
+    }
+    let settings = file.monitor;
+    let ns = node.namespace.trim_end_matches('/').to_string();
+    let resolve = |t: &str| {
+        if t.starts_with('/') {
+            t.to_string()
+        } else {
+            format!("{ns}/{t}")
+        }
+    };
+    let cmd_type = match node.command_type {
+        CommandType::TwistStamped => "geometry_msgs/msg/TwistStamped",
+        CommandType::Twist => "geometry_msgs/msg/Twist",
+    };
+    let published =
+        rollguard_node::dds::run(loaded.platform, settings, &node, domain, &STOP, |ifaces| {
+            eprintln!(
+                "rollguard node {} on domain {domain}, {} ({}), mode {}, {} Hz, DDS on [{}]",
+                resolve(&node.name),
+                loaded.name,
+                loaded.source,
+                settings.mode.as_str(),
+                node.rate_hz,
+                ifaces.join(", ")
+            );
+            let t = &node.topics;
+            for (dir, topic, ty) in [
+                ("in ", &t.cmd_in, cmd_type),
+                ("in ", &t.odom, "nav_msgs/msg/Odometry"),
+                ("in ", &t.imu, "sensor_msgs/msg/Imu (sensor-data QoS)"),
+                ("out", &t.cmd_out, cmd_type),
+                ("out", &t.diagnostics, "diagnostic_msgs/msg/DiagnosticArray"),
+                ("out", &t.state, "rollguard_msgs/msg/MonitorState"),
+            ] {
+                eprintln!("  {dir} {:<24} {ty}", resolve(topic));
+            }
+        })?;
+    eprintln!(
+        "rollguard node: stopped after {} ticks, {} commands published, {} publish failures",
+        published.ticks, published.commands, published.failed
+    );
+    Ok(())
+}
