@@ -126,6 +126,12 @@ fn example_monitor_file_documents_exactly_the_defaults() {
         load_settings(std::path::Path::new(path)).unwrap(),
         Settings::default()
     );
+    assert_eq!(
+        rollguard_config::load_monitor_file(std::path::Path::new(path))
+            .unwrap()
+            .node,
+        rollguard_config::NodeSettings::default()
+    );
 }
 
 #[test]
@@ -154,4 +160,12 @@ fn bad_monitor_values_fail_before_anything_runs() {
     assert!(e.contains("prediction_step_s"), "{e}");
     let s = parse_settings("m.toml", "[monitor]\nmode = \"limit\"\n").unwrap();
     assert_eq!(s.mode, Mode::Limit);
+}
+
+#[test]
+fn shipped_husky_node_config_is_valid() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../config/husky-node.toml");
+    let f = rollguard_config::load_monitor_file(std::path::Path::new(path)).unwrap();
+    assert_eq!(f.node.namespace, "/a200_0000");
+    assert_eq!(f.node.command_type, rollguard_config::CommandType::Twist);
 }

@@ -28,7 +28,6 @@ COMMANDS:
     calibrate Fit beta, the turn gain and the error envelope from logs; write a platform file
     assess    Evaluate one monitor decision on a plane (see `rollguard assess --help`)
     node      Run the monitor as a ROS 2 node between autonomy and platform
-    replay    Run the monitor over a recorded ROS 2 bag (MCAP) as if it had been in the loop
     help      Print this message
 
 EXIT CODES:

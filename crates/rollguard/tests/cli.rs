@@ -310,3 +310,30 @@ fn simulated_drive_calibrates_into_the_file_a_campaign_monitor_uses() {
     assert_eq!(s["modes"]["brake"]["runs"], 8);
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn node_refuses_a_bad_config_or_domain_before_publishing_anything() {
+    let dir = std::env::temp_dir().join(format!("rg-node-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let bad = dir.join("bad.toml");
+    std::fs::write(&bad, "[node]\nrate_hz = 0.0\n").unwrap();
+    let (code, _, err) = rollguard(&["node", "--config", bad.to_str().unwrap()]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("node.rate_hz") && err.contains("[1, 1000]"), "{err}");
+    std::fs::write(&bad, "[node.topics]\ncmd_out = \"cmd_vel_in\"\n").unwrap();
+    let (code, _, err) = rollguard(&["node", "--config", bad.to_str().unwrap()]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("node.topics.cmd_out"), "{err}");
+    let out = Command::new(env!("CARGO_BIN_EXE_rollguard"))
+        .args(["node"])
+        .env("ROS_DOMAIN_ID", "not-a-number")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("ROS_DOMAIN_ID") && err.contains("not-a-number"), "{err}");
+    let (code, _, err) = rollguard(&["node", "--name", "9lives"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("node.name"), "{err}");
+    std::fs::remove_dir_all(&dir).ok();
+}
