@@ -319,7 +319,10 @@ fn node_refuses_a_bad_config_or_domain_before_publishing_anything() {
     std::fs::write(&bad, "[node]\nrate_hz = 0.0\n").unwrap();
     let (code, _, err) = rollguard(&["node", "--config", bad.to_str().unwrap()]);
     assert_eq!(code, 2, "{err}");
-    assert!(err.contains("node.rate_hz") && err.contains("[1, 1000]"), "{err}");
+    assert!(
+        err.contains("node.rate_hz") && err.contains("[1, 1000]"),
+        "{err}"
+    );
     std::fs::write(&bad, "[node.topics]\ncmd_out = \"cmd_vel_in\"\n").unwrap();
     let (code, _, err) = rollguard(&["node", "--config", bad.to_str().unwrap()]);
     assert_eq!(code, 2, "{err}");
@@ -331,7 +334,10 @@ fn node_refuses_a_bad_config_or_domain_before_publishing_anything() {
         .unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
-    assert!(err.contains("ROS_DOMAIN_ID") && err.contains("not-a-number"), "{err}");
+    assert!(
+        err.contains("ROS_DOMAIN_ID") && err.contains("not-a-number"),
+        "{err}"
+    );
     let (code, _, err) = rollguard(&["node", "--name", "9lives"]);
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("node.name"), "{err}");
