@@ -40,7 +40,7 @@ pub enum BagError {
 pub struct BagWriter {
     writer: mcap::Writer<BufWriter<File>>,
     channels: HashMap<String, (u16, u32)>,
-    schemas: HashMap<&'static str, u16>,
+    schemas: HashMap<String, u16>,
     path: String,
 }
 
@@ -70,17 +70,28 @@ impl BagWriter {
 
     /// Adds a topic of the given type (CDR encoded).
     pub fn add_topic(&mut self, topic: &str, ty: &MessageType) -> Result<(), BagError> {
-        let schema = match self.schemas.get(ty.name) {
+        self.add_topic_with_schema(topic, ty.name, &ty.definition)
+    }
+
+    /// Adds a topic whose type is known only by name and `ros2msg`
+    /// definition (as read from another bag).
+    pub fn add_topic_with_schema(
+        &mut self,
+        topic: &str,
+        type_name: &str,
+        definition: &str,
+    ) -> Result<(), BagError> {
+        let schema = match self.schemas.get(type_name) {
             Some(id) => *id,
             None => {
                 let id = self
                     .writer
-                    .add_schema(ty.name, "ros2msg", ty.definition.as_bytes())
+                    .add_schema(type_name, "ros2msg", definition.as_bytes())
                     .map_err(|source| BagError::Mcap {
                         path: self.path.clone(),
                         source,
                     })?;
-                self.schemas.insert(ty.name, id);
+                self.schemas.insert(type_name.to_string(), id);
                 id
             }
         };
@@ -97,6 +108,11 @@ impl BagWriter {
 
     /// Writes one serialised message at `t_s` (log and publish time).
     pub fn write(&mut self, topic: &str, t_s: f64, data: &[u8]) -> Result<(), BagError> {
+        self.write_ns(topic, (t_s.max(0.0) * 1e9).round() as u64, data)
+    }
+
+    /// Writes one serialised message at `ns` (log and publish time).
+    pub fn write_ns(&mut self, topic: &str, ns: u64, data: &[u8]) -> Result<(), BagError> {
         let (id, seq) = self
             .channels
             .get_mut(topic)
@@ -105,7 +121,6 @@ impl BagWriter {
                 topic: topic.to_string(),
             })?;
         *seq += 1;
-        let ns = (t_s.max(0.0) * 1e9).round() as u64;
         let header = mcap::records::MessageHeader {
             channel_id: *id,
             sequence: *seq,
@@ -143,8 +158,25 @@ pub struct BagMessage {
     pub data: Vec<u8>,
 }
 
+/// A topic of a bag and its type.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BagTopic {
+    /// Topic.
+    pub topic: String,
+    /// Schema name, e.g. `geometry_msgs/msg/TwistStamped`.
+    pub type_name: String,
+    /// The schema's definition (`ros2msg` text), as stored.
+    pub definition: String,
+}
+
 /// Reads every message of an MCAP file, in file order.
 pub fn read_bag(path: &Path) -> Result<Vec<BagMessage>, BagError> {
+    read_bag_with_topics(path).map(|(m, _)| m)
+}
+
+/// Reads every message of an MCAP file, in file order, and the topics in
+/// the order they first appear.
+pub fn read_bag_with_topics(path: &Path) -> Result<(Vec<BagMessage>, Vec<BagTopic>), BagError> {
     let p = path.display().to_string();
     let bytes = std::fs::read(path).map_err(|source| BagError::Io {
         path: p.clone(),
@@ -155,11 +187,29 @@ pub fn read_bag(path: &Path) -> Result<Vec<BagMessage>, BagError> {
         source,
     })?;
     let mut out = Vec::new();
+    let mut topics: Vec<BagTopic> = Vec::new();
     for m in stream {
         let m = m.map_err(|source| BagError::Mcap {
             path: p.clone(),
             source,
         })?;
+        if !topics.iter().any(|t| t.topic == m.channel.topic) {
+            topics.push(BagTopic {
+                topic: m.channel.topic.clone(),
+                type_name: m
+                    .channel
+                    .schema
+                    .as_ref()
+                    .map(|s| s.name.clone())
+                    .unwrap_or_default(),
+                definition: m
+                    .channel
+                    .schema
+                    .as_ref()
+                    .map(|s| String::from_utf8_lossy(&s.data).into_owned())
+                    .unwrap_or_default(),
+            });
+        }
         out.push(BagMessage {
             topic: m.channel.topic.clone(),
             type_name: m
@@ -172,5 +222,5 @@ pub fn read_bag(path: &Path) -> Result<Vec<BagMessage>, BagError> {
             data: m.data.into_owned(),
         });
     }
-    Ok(out)
+    Ok((out, topics))
 }

@@ -17,4 +17,4 @@ pub mod bag;
 pub mod cdr;
 pub mod msgs;
 
-pub use bag::{read_bag, BagError, BagMessage, BagWriter};
+pub use bag::{read_bag, read_bag_with_topics, BagError, BagMessage, BagTopic, BagWriter};

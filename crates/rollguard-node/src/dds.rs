@@ -208,7 +208,7 @@ fn stamp_of(t: Time) -> Option<i64> {
     (!t.is_zero()).then(|| t.to_ns())
 }
 
-fn state_msg(tick: &Tick, stamp: Time) -> MonitorState {
+pub(crate) fn state_msg(tick: &Tick, stamp: Time) -> MonitorState {
     let d = &tick.decision;
     MonitorState {
         header: Header {

@@ -7,6 +7,8 @@
 //! - [`supervisor`]: input validation, age checks, failure policy and one
 //!   [`rollguard_core::Monitor::step`] per tick, with no transport in it.
 //! - [`msgs`]: the ROS 2 messages as serde structs (CDR field order).
+//! - [`dds`]: the node itself; [`replay`]: the supervisor over a recorded bag.
+//! - [`interfaces`]: the interface guard rustdds needs.
 //!
 //! ```
 //! use rollguard_node::{msgs, supervisor::Supervisor};
@@ -27,4 +29,6 @@
 pub mod dds;
 pub mod interfaces;
 pub mod msgs;
+pub mod replay;
+pub mod replay_report;
 pub mod supervisor;

@@ -12,6 +12,7 @@ mod calibrate;
 mod campaign;
 mod node;
 mod output;
+mod replay;
 mod settings_args;
 
 use std::process::ExitCode;
@@ -28,6 +29,7 @@ COMMANDS:
     calibrate Fit beta, the turn gain and the error envelope from logs; write a platform file
     assess    Evaluate one monitor decision on a plane (see `rollguard assess --help`)
     node      Run the monitor as a ROS 2 node between autonomy and platform
+    replay    Run the monitor over a recorded ROS 2 bag (MCAP) as if it had been in the loop
     help      Print this message
 
 EXIT CODES:
@@ -70,6 +72,7 @@ fn main() -> ExitCode {
         Some("calibrate") => calibrate::run(rest),
         Some("sim") => campaign::run_sim(rest),
         Some("node") => node::run(rest),
+        Some("replay") => replay::run(rest),
         Some("help" | "--help" | "-h") => {
             print!("{USAGE}");
             Ok(())

@@ -343,3 +343,76 @@ fn node_refuses_a_bad_config_or_domain_before_publishing_anything() {
     assert!(err.contains("node.name"), "{err}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// Replay of a simulator bag must decide as the simulator's own in-loop
+/// monitor did: same supervisor inputs, same `Monitor::step`.
+#[test]
+fn replay_of_a_simulated_trial_agrees_with_the_monitor_that_ran_in_it() {
+    use rollguard_node::msgs::MonitorState;
+    use rollguard_node::replay::decode_cdr;
+    let dir = std::env::temp_dir().join(format!("rg-replay-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let bag = dir.join("t35.mcap");
+    let (code, _, err) = rollguard(&[
+        "sim",
+        "--trial",
+        "35",
+        "--monitor",
+        "brake",
+        "--log",
+        bag.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let out = dir.join("out");
+    let (code, stdout, err) = rollguard(&[
+        "replay",
+        bag.to_str().unwrap(),
+        "--platform",
+        "husky-gazebo",
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let summary: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert!(!summary["interventions"].as_array().unwrap().is_empty());
+    for key in [
+        "ticks",
+        "intervention_fraction",
+        "max_peak_index",
+        "messages",
+    ] {
+        assert!(summary.get(key).is_some(), "missing {key}");
+    }
+    let states = |path: &std::path::Path, topic: &str| -> Vec<(u64, String)> {
+        rollguard_bag::read_bag(path)
+            .unwrap()
+            .into_iter()
+            .filter(|m| m.topic == topic)
+            .map(|m| {
+                let s: MonitorState = decode_cdr(&m.data).unwrap();
+                (m.log_time_ns, s.action)
+            })
+            .collect()
+    };
+    let sim = states(&bag, "/rollguard/state");
+    let replayed = states(&out.join("replay.mcap"), "/rollguard/replay/state");
+    assert!(sim.len() > 100 && replayed.len() > 100);
+    let mut agree = 0;
+    for (t, action) in &sim {
+        let i = replayed.partition_point(|(r, _)| r <= t);
+        if i > 0 && replayed[i - 1].1 == *action {
+            agree += 1;
+        }
+    }
+    let frac = agree as f64 / sim.len() as f64;
+    eprintln!(
+        "replay agrees with the in-loop monitor on {agree} of {} ticks",
+        sim.len()
+    );
+    assert!(
+        frac > 0.95,
+        "replay agrees with the in-loop monitor on {frac:.3} of ticks"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
