@@ -20,6 +20,10 @@ pub struct Step {
     pub w_measured: Vec<f64>,
     /// Wheel surface speed difference u_R − u_L at those times, m/s.
     pub du_mps: Vec<f64>,
+    /// Ground-truth forward speed at those times (smoothed derivative of
+    /// the position, along the heading), m/s; empty when the segment is
+    /// shorter than the position window.
+    pub v_measured: Vec<f64>,
 }
 
 impl Step {
@@ -49,6 +53,7 @@ pub fn steps(
     rows: &[Row],
     wheel_radius_m: f64,
     window: usize,
+    speed_window: usize,
     skip_s: f64,
 ) -> Result<Vec<Step>, SavGolError> {
     let mut out = Vec::new();
@@ -86,6 +91,17 @@ pub fn steps(
         // Mean spacing; the filter assumes uniform samples.
         let dt = (t[t.len() - 1] - t[0]) / (t.len() - 1) as f64;
         let w = savgol_filter(&yaw, window, 2, 1, dt)?;
+        let px: Vec<f64> = fresh.iter().map(|r| r.position_m.0).collect();
+        let py: Vec<f64> = fresh.iter().map(|r| r.position_m.1).collect();
+        // Too short a segment for the position window: no speed for it.
+        let (vx, vy) = if fresh.len() >= speed_window + 2 {
+            (
+                savgol_filter(&px, speed_window, 2, 1, dt)?,
+                savgol_filter(&py, speed_window, 2, 1, dt)?,
+            )
+        } else {
+            (Vec::new(), Vec::new())
+        };
         let keep: Vec<usize> = (0..t.len()).filter(|&k| t[k] >= skip_s).collect();
         let part = out.iter().filter(|s: &&Step| s.id == id).count() as u32;
         out.push(Step {
@@ -98,6 +114,13 @@ pub fn steps(
                 .iter()
                 .map(|&k| wheel_radius_m * (fresh[k].wheels_radps.1 - fresh[k].wheels_radps.0))
                 .collect(),
+            v_measured: if vx.is_empty() {
+                Vec::new()
+            } else {
+                keep.iter()
+                    .map(|&k| vx[k] * yaw[k].cos() + vy[k] * yaw[k].sin())
+                    .collect()
+            },
         });
     }
     Ok(out)
@@ -248,6 +271,35 @@ mod tests {
     }
 
     #[test]
+    fn forward_speed_is_the_position_derivative_along_the_heading() {
+        // 0.5 m/s straight along a 30° heading, poses at 10 Hz for 6 s.
+        let (v, yaw) = (0.5, 30f64.to_radians());
+        let rows: Vec<crate::log::Row> = (0..60)
+            .map(|k| {
+                let t = k as f64 * 0.1;
+                crate::log::Row {
+                    t_s: t,
+                    cmd: (v, 0.0),
+                    wheels_radps: (0.0, 0.0),
+                    yaw_rad: yaw,
+                    position_m: (v * t * yaw.cos(), v * t * yaw.sin()),
+                    pose_index: Some(k),
+                    step: Some(1),
+                }
+            })
+            .collect();
+        let st = steps(&rows, 0.165, 7, 21, 1.0).unwrap();
+        assert_eq!(st.len(), 1);
+        assert!(!st[0].v_measured.is_empty());
+        for x in &st[0].v_measured {
+            assert!((x - v).abs() < 1e-9, "{x}");
+        }
+        // Too short for the position window: no speed, turn rate still.
+        let st = steps(&rows[..15], 0.165, 7, 21, 0.0).unwrap();
+        assert!(st[0].v_measured.is_empty() && !st[0].w_measured.is_empty());
+    }
+
+    #[test]
     fn interrupted_steps_get_lettered_labels() {
         assert_eq!(step_label(10, 0), "10");
         assert_eq!(step_label(10, 1), "10b");
@@ -263,6 +315,7 @@ mod tests {
             t_s: vec![0.0; 5],
             w_measured: vec![0.2, 0.4, -0.5, 1.0, 0.7],
             du_mps: vec![0.21, 0.42, -0.525, 1.05, 0.735],
+            v_measured: vec![0.0; 5],
         };
         let (beta, rms, r2) = fit_beta([&s]).unwrap();
         assert!((beta - 1.05).abs() < 1e-12 && rms < 1e-12 && (r2 - 1.0).abs() < 1e-12);

@@ -21,6 +21,8 @@ pub struct ColumnMap {
     pub wheel_right: &'static str,
     /// Ground-truth orientation quaternion x, y, z, w.
     pub quat: [&'static str; 4],
+    /// Ground-truth position x, y in the world frame, m.
+    pub position: [&'static str; 2],
     /// Column that increments when a new ground-truth pose arrived (poses
     /// are held in between), if any.
     pub pose_index: Option<&'static str>,
@@ -41,6 +43,7 @@ impl ColumnMap {
         wheel_left: "meas_left_vel",
         wheel_right: "meas_right_vel",
         quat: ["icp_quat_x", "icp_quat_y", "icp_quat_z", "icp_quat_w"],
+        position: ["icp_pos_x", "icp_pos_y"],
         pose_index: Some("icp_index"),
         step_state: Some(("calib_state", "calib")),
         step_id: Some("calib_step"),
@@ -58,6 +61,8 @@ pub struct Row {
     pub wheels_radps: (f64, f64),
     /// Ground-truth yaw, rad (unwrapped later).
     pub yaw_rad: f64,
+    /// Ground-truth position (x, y) in the world frame, m.
+    pub position_m: (f64, f64),
     /// Ground-truth pose counter.
     pub pose_index: Option<i64>,
     /// Step number while a step runs.
@@ -132,6 +137,7 @@ pub fn read_csv(path: &str, text: &str, map: &ColumnMap) -> Result<Vec<Row>, Log
         col(map.quat[2])?,
         col(map.quat[3])?,
     ];
+    let cp = [col(map.position[0])?, col(map.position[1])?];
     let cpi = map.pose_index.map(col).transpose()?;
     let cstate = map
         .step_state
@@ -166,6 +172,7 @@ pub fn read_csv(path: &str, text: &str, map: &ColumnMap) -> Result<Vec<Row>, Log
             cmd: (num(cv)?, num(cw)?),
             wheels_radps: (num(cl)?, num(cr)?),
             yaw_rad: yaw,
+            position_m: (num(cp[0])?, num(cp[1])?),
             pose_index: cpi.map(num).transpose()?.map(|x| x as i64),
             step: if in_step {
                 cstep.map(num).transpose()?.map(|x| x as i64)
@@ -244,7 +251,7 @@ pub fn read_bag(path: &std::path::Path) -> Result<Vec<Row>, BagLogError> {
                 }
             }
             "/tf" => {
-                let Some((_, _, _, _, q)) =
+                let Some((_, _, _, pos, q)) =
                     decode_tf(&m.data).map_err(|e| decode_err(&m.topic, e))?
                 else {
                     continue;
@@ -264,6 +271,7 @@ pub fn read_bag(path: &std::path::Path) -> Result<Vec<Row>, BagLogError> {
                     cmd: c,
                     wheels_radps: wh,
                     yaw_rad: yaw,
+                    position_m: (pos[0], pos[1]),
                     pose_index: Some(pose_count),
                     step: Some(step),
                 });

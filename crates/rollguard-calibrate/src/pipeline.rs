@@ -14,6 +14,12 @@ pub struct Options {
     pub wheel_radius_m: f64,
     /// Savitzky–Golay window on the ground-truth yaw, samples (odd).
     pub window: usize,
+    /// Savitzky–Golay window on the ground-truth position, samples (odd).
+    /// Longer than the yaw's: lidar-ICP positions jitter by centimetres per
+    /// pose, which a 7-sample derivative at 10 Hz turns into ±0.5 m/s; 21
+    /// samples (2 s at 10 Hz) bring the in-step spread to 0.05–0.1 m/s on
+    /// the wet-grass log.
+    pub speed_window: usize,
     /// Transient dropped at the start of each step, s.
     pub skip_s: f64,
     /// Per-step error statistic: 1 = the paper's maximum, else a quantile.
@@ -27,6 +33,7 @@ impl Default for Options {
         Self {
             wheel_radius_m: 0.15875,
             window: 7,
+            speed_window: 21,
             skip_s: 1.0,
             quantile: 1.0,
             safety_factor: 1.0,
@@ -41,6 +48,15 @@ pub struct PredictorScore {
     pub rms_radps: f64,
     /// Largest |ω_meas − ω_pred|, rad/s.
     pub max_radps: f64,
+}
+
+/// How well one predictor of the forward speed does.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SpeedScore {
+    /// RMS of v_meas − v_pred over all kept points, m/s.
+    pub rms_mps: f64,
+    /// Largest |v_meas − v_pred|, m/s.
+    pub max_mps: f64,
 }
 
 /// Per-step table rows (the paper's Tables 2 and 3).
@@ -63,6 +79,12 @@ pub struct StepReport {
     pub mse_model: f64,
     /// Max point-wise |error| of the model, rad/s.
     pub max_model: f64,
+    /// Mean measured forward speed, m/s.
+    pub mean_v_measured: f64,
+    /// The model's forward speed, m/s.
+    pub v_model: f64,
+    /// Max point-wise |speed error| of the model, m/s.
+    pub max_v_model: f64,
 }
 
 /// Everything calibration found.
@@ -82,6 +104,17 @@ pub struct Calibration {
     pub envelope: Envelope,
     /// Held-out coverage: fit on even steps, test on odd, and back; mean.
     pub heldout_coverage: f64,
+    /// The forward-speed envelope in |v_c| (Eq. 11's second quadratic).
+    pub speed_envelope: Envelope,
+    /// Whether the speed envelope is plausible enough to write into the
+    /// fitted file (its bound at v_max is below v_max).
+    pub speed_envelope_used: bool,
+    /// Its held-out coverage, as for the turn rate.
+    pub speed_heldout_coverage: f64,
+    /// The command as a predictor of the forward speed.
+    pub speed_command: SpeedScore,
+    /// The monitor's model as a predictor of the forward speed.
+    pub speed_model: SpeedScore,
     /// Scores of the three predictors.
     pub command: PredictorScore,
     /// Eq. 1 on the measured wheel speeds.
@@ -135,7 +168,13 @@ pub fn calibrate(
     base: &Platform,
     opt: &Options,
 ) -> Result<Calibration, CalibrationError> {
-    let all = steps(rows, opt.wheel_radius_m, opt.window, opt.skip_s)?;
+    let all = steps(
+        rows,
+        opt.wheel_radius_m,
+        opt.window,
+        opt.speed_window,
+        opt.skip_s,
+    )?;
     let turning: Vec<&Step> = all.iter().filter(|s| s.cmd.1.abs() >= 0.1).collect();
     if turning.len() < 4 {
         return Err(CalibrationError::TooFewSteps(turning.len()));
@@ -182,6 +221,11 @@ pub fn calibrate(
             .realised(controller.target(Twist::new(cmd.0, cmd.1)))
             .w_radps
     };
+    let model_v = |cmd: (f64, f64)| {
+        controller
+            .realised(controller.target(Twist::new(cmd.0, cmd.1)))
+            .v_mps
+    };
 
     let step_reports: Vec<StepReport> = all
         .iter()
@@ -201,6 +245,17 @@ pub fn calibrate(
                     .w_measured
                     .iter()
                     .map(|w| (w - pm).abs())
+                    .fold(0.0, f64::max),
+                mean_v_measured: if s.v_measured.is_empty() {
+                    f64::NAN
+                } else {
+                    s.v_measured.iter().sum::<f64>() / s.v_measured.len() as f64
+                },
+                v_model: model_v(s.cmd),
+                max_v_model: s
+                    .v_measured
+                    .iter()
+                    .map(|v| (v - model_v(s.cmd)).abs())
                     .fold(0.0, f64::max),
             }
         })
@@ -260,6 +315,68 @@ pub fn calibrate(
     } else {
         cov.iter().sum::<f64>() / cov.len() as f64
     };
+    // The speed envelope, the same way in |v_c|.
+    let v_pts = |ss: &[&Step]| -> Vec<(f64, f64)> {
+        ss.iter()
+            .filter(|s| !s.v_measured.is_empty())
+            .map(|s| {
+                (
+                    s.cmd.0.abs(),
+                    step_error(
+                        &s.v_measured,
+                        &vec![model_v(s.cmd); s.v_measured.len()],
+                        opt.quantile,
+                    ),
+                )
+            })
+            .collect()
+    };
+    let v_errs = |ss: &[&Step]| -> Vec<(f64, Vec<f64>)> {
+        ss.iter()
+            .filter(|s| !s.v_measured.is_empty())
+            .map(|s| {
+                (
+                    s.cmd.0.abs(),
+                    s.v_measured
+                        .iter()
+                        .map(|v| (v - model_v(s.cmd)).abs())
+                        .collect(),
+                )
+            })
+            .collect()
+    };
+    let v_max = base.limits.v_max_mps;
+    let speed_envelope = fit_envelope(v_pts(&everything), opt.safety_factor, v_max)
+        .ok_or(CalibrationError::TooFewSteps(all.len()))?;
+    let mut v_cov = Vec::new();
+    for (fit_on, test_on) in [(&even, &odd), (&odd, &even)] {
+        if let Some(e) = fit_envelope(v_pts(fit_on), opt.safety_factor, v_max) {
+            v_cov.push(coverage(e.coefficients, &v_errs(test_on)));
+        }
+    }
+    let speed_heldout_coverage = if v_cov.is_empty() {
+        f64::NAN
+    } else {
+        v_cov.iter().sum::<f64>() / v_cov.len() as f64
+    };
+    let v_score = |f: &dyn Fn(&Step) -> f64| {
+        let s = score(
+            all.iter()
+                .flat_map(|st| st.v_measured.iter().map(move |v| (*v, f(st)))),
+        );
+        SpeedScore {
+            rms_mps: s.rms_radps,
+            max_mps: s.max_radps,
+        }
+    };
+    // An error bound as large as the top speed says the ground truth cannot
+    // resolve speed (ICP glitches, a slipping robot): keep the base file's.
+    let speed_envelope_used = {
+        let c = speed_envelope.coefficients;
+        c[0] * v_max * v_max + c[1] * v_max + c[2] < v_max
+    };
+    let speed_command = v_score(&|st| st.cmd.0);
+    let speed_model = v_score(&|st| model_v(st.cmd));
     let flat = |f: &dyn Fn(&Step, usize) -> f64| -> Vec<(f64, f64)> {
         all.iter()
             .flat_map(|s| (0..s.w_measured.len()).map(move |k| (s.w_measured[k], f(s, k))))
@@ -284,6 +401,11 @@ pub fn calibrate(
         controller_track_multiplier,
         envelope,
         heldout_coverage,
+        speed_envelope,
+        speed_envelope_used,
+        speed_heldout_coverage,
+        speed_command,
+        speed_model,
         command: score(flat(&|s, _| s.cmd.1).into_iter()),
         kinematic: score(flat(&|s, k| s.du_mps[k] / beta_m).into_iter()),
         model: score(flat(&|s, _| model_w(s.cmd)).into_iter()),
@@ -298,9 +420,16 @@ pub fn calibrate(
 /// comments and every other value kept) and a provenance header.
 pub fn fitted_platform_text(base_text: &str, c: &Calibration, provenance: &str) -> String {
     let e = c.envelope.coefficients;
+    let sv = c.speed_envelope.coefficients;
     let mut out = format!(
-        "# Fitted by `rollguard calibrate` from {provenance}.\n# beta_m, controller_track_multiplier and turn_rate_vs_w are fitted (model RMS {:.4} rad/s, held-out coverage {:.3});\n# turn_rate_vs_v is zeroed because the fitted envelope already covers the data in |w_c|.\n",
-        c.model.rms_radps, c.heldout_coverage
+        "# Fitted by `rollguard calibrate` from {provenance}.\n# beta_m, controller_track_multiplier and turn_rate_vs_w are fitted (model RMS {:.4} rad/s, held-out coverage {:.3});\n# turn_rate_vs_v is zeroed because the fitted envelope already covers the data in |w_c|.\n{}",
+        c.model.rms_radps,
+        c.heldout_coverage,
+        if c.speed_envelope_used {
+            format!("# speed_vs_v is fitted (model RMS {:.4} m/s, held-out coverage {:.3}); speed_vs_w is zeroed likewise.\n", c.speed_model.rms_mps, c.speed_heldout_coverage)
+        } else {
+            format!("# speed_vs_v and speed_vs_w are the base file's: the fitted speed envelope ({:.3} v² + {:.3} |v| + {:.3} m/s) reaches the top speed, so the ground truth does not resolve speed.\n", sv[0], sv[1], sv[2])
+        }
     );
     for line in base_text.lines() {
         let key = line.split('=').next().unwrap_or("").trim();
@@ -316,6 +445,13 @@ pub fn fitted_platform_text(base_text: &str, c: &Calibration, provenance: &str) 
             "turn_rate_vs_v" => Some(
                 "turn_rate_vs_v = [0.0, 0.0, 0.0]  # folded into turn_rate_vs_w by the fit"
                     .to_string(),
+            ),
+            "speed_vs_v" if c.speed_envelope_used => Some(format!(
+                "speed_vs_v = [{:.6}, {:.6}, {:.6}]  # fitted envelope, m/s",
+                sv[0], sv[1], sv[2]
+            )),
+            "speed_vs_w" if c.speed_envelope_used => Some(
+                "speed_vs_w = [0.0, 0.0, 0.0]  # folded into speed_vs_v by the fit".to_string(),
             ),
             _ => None,
         };

@@ -68,13 +68,41 @@ pub fn turn_rate_svg(c: &Calibration, k: usize) -> String {
     svg.finish()
 }
 
-/// The Eq. 11 envelope over the per-step error statistics.
+/// The turn-rate envelope (Eq. 11's first quadratic) over the per-step
+/// error statistics.
 pub fn envelope_svg(c: &Calibration, w_max: f64) -> String {
+    envelope_plot(
+        &c.envelope,
+        w_max,
+        "turn-rate error bound (Eq. 11 form) over per-step errors",
+        "|commanded turn rate|, rad/s",
+        "|error|, rad/s",
+    )
+}
+
+/// The forward-speed envelope (Eq. 11's second quadratic).
+pub fn speed_envelope_svg(c: &Calibration, v_max: f64) -> String {
+    envelope_plot(
+        &c.speed_envelope,
+        v_max,
+        "speed error bound (Eq. 11 form) over per-step errors",
+        "|commanded speed|, m/s",
+        "|error|, m/s",
+    )
+}
+
+fn envelope_plot(
+    env: &crate::fit::Envelope,
+    x_max: f64,
+    title: &str,
+    xlabel: &str,
+    ylabel: &str,
+) -> String {
+    let w_max = x_max;
     let mut svg = Svg::new(620.0, 320.0);
-    let e = c.envelope.coefficients;
+    let e = env.coefficients;
     let f = |x: f64| (e[0] * x * x + e[1] * x + e[2]).max(0.0);
-    let ymax = c
-        .envelope
+    let ymax = env
         .points
         .iter()
         .map(|p| p.1)
@@ -86,20 +114,13 @@ pub fn envelope_svg(c: &Calibration, w_max: f64) -> String {
         x: (0.0, w_max),
         y: (0.0, ymax.max(1e-3)),
     };
-    ax.draw(
-        &mut svg,
-        "turn-rate error bound (Eq. 11 form) over per-step errors",
-        "|commanded turn rate|, rad/s",
-        "|error|, rad/s",
-        4,
-        5,
-    );
+    ax.draw(&mut svg, title, xlabel, ylabel, 4, 5);
     let curve: Vec<(f64, f64)> = (0..=50)
         .map(|i| w_max * i as f64 / 50.0)
         .map(|x| (ax.sx(x), ax.sy(f(x))))
         .collect();
     svg.polyline(&curve, PALETTE[4], 1.5);
-    for (x, y) in &c.envelope.points {
+    for (x, y) in &env.points {
         svg.rect(ax.sx(*x) - 2.5, ax.sy(*y) - 2.5, 5.0, 5.0, PALETTE[0], 0.9);
     }
     svg.finish()
@@ -157,6 +178,30 @@ pub fn markdown(c: &Calibration, source: &str, figures: &[(String, String)]) -> 
     ] {
         let _ = writeln!(m, "| {name} | {:.4} | {:.4} |", s.rms_radps, s.max_radps);
     }
+    let sv = c.speed_envelope.coefficients;
+    let _ = writeln!(
+        m,
+        "\n- speed error bound: {:.5}·v² + {:.5}·|v| + {:.5} m/s, held-out coverage {:.4}{}\n",
+        sv[0],
+        sv[1],
+        sv[2],
+        c.speed_heldout_coverage,
+        if c.speed_envelope_used {
+            ""
+        } else {
+            " — **not used**: it reaches the top speed, so the ground truth does not resolve speed (the fitted file keeps the base speed bounds)"
+        }
+    );
+    let _ = writeln!(
+        m,
+        "| predictor of the forward speed | RMS, m/s | max, m/s |\n|---|---|---|"
+    );
+    for (name, s) in [
+        ("the command", c.speed_command),
+        ("the monitor's model from the command", c.speed_model),
+    ] {
+        let _ = writeln!(m, "| {name} | {:.4} | {:.4} |", s.rms_mps, s.max_mps);
+    }
     let _ = writeln!(m, "\n## Table 2 — mean turn rate per step\n\nA step the log interrupts with idle rows is shown as its parts (`10`, `10b`).\n\n| step | v_c, m/s | ω_c, rad/s | measured | model | Eq. 1 |\n|---|---|---|---|---|---|");
     for s in &c.steps {
         let _ = writeln!(
@@ -165,12 +210,12 @@ pub fn markdown(c: &Calibration, source: &str, figures: &[(String, String)]) -> 
             s.label, s.cmd.0, s.cmd.1, s.mean_measured, s.mean_model, s.mean_kinematic
         );
     }
-    let _ = writeln!(m, "\n## Table 3 — model error per step\n\n| step | MSE, (rad/s)² | max point-wise, rad/s |\n|---|---|---|");
+    let _ = writeln!(m, "\n## Table 3 — model error per step\n\n| step | MSE, (rad/s)² | max point-wise, rad/s | measured v, m/s | model v, m/s | max point-wise, m/s |\n|---|---|---|---|---|---|");
     for s in &c.steps {
         let _ = writeln!(
             m,
-            "| {} | {:.5} | {:.4} |",
-            s.label, s.mse_model, s.max_model
+            "| {} | {:.5} | {:.4} | {:.3} | {:.3} | {:.4} |",
+            s.label, s.mse_model, s.max_model, s.mean_v_measured, s.v_model, s.max_v_model
         );
     }
     let _ = writeln!(m, "\n## Figures\n");

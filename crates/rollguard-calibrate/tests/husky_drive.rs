@@ -48,6 +48,10 @@ fn wet_grass_log_gives_a_plausible_beta_and_a_covering_envelope() {
     // than the command does (the Husky under-turns and saturates).
     assert!(c.kinematic.rms_radps < 0.1 && c.command.rms_radps > 3.0 * c.kinematic.rms_radps);
     assert!(c.heldout_coverage > 0.95, "{}", c.heldout_coverage);
+    // The ICP positions glitch on a few steps (measured speeds of 2-3 m/s
+    // off the command): the speed envelope is fitted but not trusted.
+    assert!(!c.speed_envelope_used);
+    assert!(c.speed_model.rms_mps < 0.3, "{}", c.speed_model.rms_mps);
 }
 
 #[test]
@@ -56,8 +60,8 @@ fn a_missing_column_or_a_bad_cell_is_named() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("cmd_vel_omega"), "{e}");
-    let header = "t_ns,cmd_vel_x,cmd_vel_omega,meas_left_vel,meas_right_vel,icp_quat_x,icp_quat_y,icp_quat_z,icp_quat_w,icp_index,calib_state,calib_step";
-    let text = format!("{header}\n1,a,0,0,0,0,0,0,1,0,calib,1\n");
+    let header = "t_ns,cmd_vel_x,cmd_vel_omega,meas_left_vel,meas_right_vel,icp_quat_x,icp_quat_y,icp_quat_z,icp_quat_w,icp_pos_x,icp_pos_y,icp_index,calib_state,calib_step";
+    let text = format!("{header}\n1,a,0,0,0,0,0,0,1,0,0,0,calib,1\n");
     let e = read_csv("x.csv", &text, &ColumnMap::DRIVE)
         .unwrap_err()
         .to_string();

@@ -135,7 +135,9 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
         std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))?;
     }
     if let Some(dir) = &report {
-        use rollguard_calibrate::report::{envelope_svg, markdown, turn_rate_svg};
+        use rollguard_calibrate::report::{
+            envelope_svg, markdown, speed_envelope_svg, turn_rate_svg,
+        };
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
         // Figure 2 for the first in-place and the first moving turning step.
         let pick = |moving: bool| {
@@ -162,6 +164,14 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
             "envelope.svg".into(),
             "Eq. 11 form fitted over the per-step maximum errors".into(),
         ));
+        std::fs::write(
+            dir.join("speed-envelope.svg"),
+            speed_envelope_svg(&c, base.platform.limits.v_max_mps),
+        )?;
+        figures.push((
+            "speed-envelope.svg".into(),
+            "the speed bound, fitted the same way in |v_c|".into(),
+        ));
         let names: Vec<String> = logs.iter().map(|l| l.display().to_string()).collect();
         std::fs::write(
             dir.join("report.md"),
@@ -176,6 +186,7 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
     };
     let score = |s: rollguard_calibrate::pipeline::PredictorScore| json!({"rms_radps": num(s.rms_radps), "max_radps": num(s.max_radps)});
     let e = c.envelope.coefficients;
+    let sv = c.speed_envelope.coefficients;
     let obj = json!({
         "logs": logs.iter().map(|l| l.display().to_string()).collect::<Vec<_>>(),
         "rows": rows.len(),
@@ -183,13 +194,19 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
         "beta_m": num(c.beta_m),
         "beta_fitted": c.beta_fitted,
         "controller_track_multiplier": c.controller_track_multiplier.map(num),
-        "beta_fitted": c.beta_fitted,
-        "controller_track_multiplier": c.controller_track_multiplier.map(num),
         "beta_in_place": b(c.beta_in_place),
         "beta_all_steps": b(c.beta_all),
         "turn_rate_error_vs_w": [num(e[0]), num(e[1]), num(e[2])],
         "turn_rate_error_vs_v": [0.0, 0.0, 0.0],
         "heldout_coverage": num(c.heldout_coverage),
+        "speed_error_vs_v": [num(sv[0]), num(sv[1]), num(sv[2])],
+        "speed_error_vs_w": [0.0, 0.0, 0.0],
+        "speed_heldout_coverage": num(c.speed_heldout_coverage),
+        "speed_envelope_used": c.speed_envelope_used,
+        "speed_predictors": {
+            "command": {"rms_mps": num(c.speed_command.rms_mps), "max_mps": num(c.speed_command.max_mps)},
+            "model": {"rms_mps": num(c.speed_model.rms_mps), "max_mps": num(c.speed_model.max_mps)},
+        },
         "turn_rate_gain": c.turn_rate_gain.map(num),
         "wheel_difference_p99_mps": num(c.wheel_difference_p99_mps),
         "predictors": {"command": score(c.command), "kinematic_eq1": score(c.kinematic), "model": score(c.model)},
@@ -233,10 +250,29 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
         "  envelope |e_w| <= {:.4} w² + {:.4} |w| + {:.4}   held-out coverage {:.3}",
         e[0], e[1], e[2], c.heldout_coverage
     );
-    println!("\n  step   cmd v   cmd w   meas w  model w  Eq.1 w   MSE     max|err|");
+    println!(
+        "  speed RMS / max: command {:.3}/{:.3}, model {:.3}/{:.3} m/s",
+        c.speed_command.rms_mps,
+        c.speed_command.max_mps,
+        c.speed_model.rms_mps,
+        c.speed_model.max_mps
+    );
+    println!(
+        "  envelope |e_v| <= {:.4} v² + {:.4} |v| + {:.4}   held-out coverage {:.3}{}",
+        sv[0],
+        sv[1],
+        sv[2],
+        c.speed_heldout_coverage,
+        if c.speed_envelope_used {
+            ""
+        } else {
+            "\n  NOTE: the speed envelope reaches the top speed (ground-truth glitches?); the fitted file keeps the base speed bounds"
+        }
+    );
+    println!("\n  step   cmd v   cmd w   meas w  model w  Eq.1 w   MSE     max|err|  meas v  model v max|e_v|");
     for s in &c.steps {
         println!(
-            "  {:>4} {:>7.3} {:>7.3} {:>8.3} {:>8.3} {:>7.3} {:>8.5} {:>8.4}",
+            "  {:>4} {:>7.3} {:>7.3} {:>8.3} {:>8.3} {:>7.3} {:>8.5} {:>8.4} {:>7.3} {:>8.3} {:>7.4}",
             s.label,
             s.cmd.0,
             s.cmd.1,
@@ -244,7 +280,10 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
             s.mean_model,
             s.mean_kinematic,
             s.mse_model,
-            s.max_model
+            s.max_model,
+            s.mean_v_measured,
+            s.v_model,
+            s.max_v_model
         );
     }
     if let Some(p) = &out {
