@@ -379,6 +379,10 @@ pub fn run(
     let mut events = Events::with_capacity(16);
     let mut out = Published::default();
     let mut last_frame = String::new();
+    // /diagnostics at 1 Hz (diagnostic_updater's default period), and at
+    // once whenever the level changes.
+    const DIAG_PERIOD: Duration = Duration::from_secs(1);
+    let mut last_diag: Option<(Instant, crate::supervisor::Level)> = None;
     const CAP: usize = 256;
     while !stop.load(Ordering::Relaxed) {
         let wait = next_tick.saturating_duration_since(Instant::now());
@@ -438,12 +442,18 @@ pub fn run(
         if state_pub.publish(state_msg(&tick, stamp)).is_err() {
             out.failed += 1;
         }
-        if timer_due
-            && diag_pub
+        let diag_due = match last_diag {
+            None => true,
+            Some((at, level)) => level != tick.level || at.elapsed() >= DIAG_PERIOD,
+        };
+        if diag_due {
+            last_diag = Some((Instant::now(), tick.level));
+            if diag_pub
                 .publish(diagnostics_msg(&tick, &sup, &node_settings.name, stamp))
                 .is_err()
-        {
-            out.failed += 1;
+            {
+                out.failed += 1;
+            }
         }
     }
     Ok(out)

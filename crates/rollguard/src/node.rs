@@ -23,7 +23,8 @@ OPTIONS:
     --namespace NS   node namespace [default: [node] namespace, `/`]
 
 Subscribes to cmd_vel_in (TwistStamped, or Twist), odom (Odometry), imu (Imu);
-publishes cmd_vel_out, /diagnostics and rollguard/state every tick. Runs until
+publishes cmd_vel_out and rollguard/state every tick, /diagnostics at 1 Hz
+and on every level change. Runs until
 SIGINT or SIGTERM.
 
 Exit 0 on a signal; 1 if DDS fails; 2 on bad arguments or a bad platform,
