@@ -12,7 +12,9 @@ Checks, in order:
   3. odometry stops: the node fails safe (zero output, stale_odometry) within
      its timeout;
   4. a burst of malformed and non-finite commands: the node keeps running,
-     counts them, stops the vehicle, and recovers on the next valid command.
+     counts them, stops the vehicle, and recovers on the next valid command;
+  5. a second node in namespace /plain with `command_type = "twist"` passes
+     plain geometry_msgs/Twist commands through unchanged.
 Prints one JSON line of figures at the end; exits non-zero on any failure.
 """
 
@@ -248,6 +250,48 @@ def percentile(xs, q):
     return xs[k]
 
 
+def twist_type_passes_through(binary: str) -> float:
+    """A second node with `command_type = "twist"` on other topics: plain
+    geometry_msgs/Twist in, Twist out, unchanged on flat ground. Returns the
+    seconds until the first output."""
+    cfg = tempfile.NamedTemporaryFile("w", suffix=".toml", delete=False)
+    cfg.write(
+        "[node]\nname = \"rollguard_plain\"\nnamespace = \"/plain\"\ndomain_id = %d\n"
+        "command_type = \"twist\"\ninterfaces = %s\n"
+        % (DOMAIN, json.dumps(os.environ.get("RG_INTERFACES", "").split(",")))
+    )
+    cfg.close()
+    node = subprocess.Popen([binary, "node", "--config", cfg.name], stderr=subprocess.PIPE, text=True)
+    dp = DomainParticipant(DOMAIN)
+    reliable = Qos(Policy.Reliability.Reliable(max_blocking_time=100_000_000), Policy.History.KeepLast(10), Policy.Durability.Volatile)
+    sensor = Qos(Policy.Reliability.BestEffort, Policy.History.KeepLast(5), Policy.Durability.Volatile)
+    cmd_w = DataWriter(dp, Topic(dp, "rt/plain/cmd_vel_in", Twist), qos=reliable)
+    odom_w = DataWriter(dp, Topic(dp, "rt/plain/odom", Odometry), qos=reliable)
+    imu_w = DataWriter(dp, Topic(dp, "rt/plain/imu", Imu), qos=sensor)
+    out_r = DataReader(dp, Topic(dp, "rt/plain/cmd_vel_out", Twist), qos=reliable)
+    t0 = time.monotonic()
+    got = []
+    try:
+        while time.monotonic() < t0 + 30 and len(got) < 20:
+            odom_w.write(odom(0.3, -0.1))
+            imu_w.write(imu(0.0))
+            cmd_w.write(twist(0.3, -0.1))
+            time.sleep(0.02)
+            got += [(time.monotonic(), s) for s in out_r.take(100)]
+        if len(got) < 20:
+            fail(f"Twist node: {len(got)} outputs in 30 s")
+        for _, s in got[5:]:
+            if abs(s.linear.x - 0.3) > 1e-12 or abs(s.angular.z + 0.1) > 1e-12:
+                fail(f"Twist node changed a flat-ground command: {s}")
+        return got[0][0] - t0
+    finally:
+        node.send_signal(signal.SIGINT)
+        try:
+            node.communicate(timeout=10)
+        except subprocess.TimeoutExpired:
+            node.kill()
+
+
 def main() -> int:
     binary = sys.argv[1]
     cfg = tempfile.NamedTemporaryFile("w", suffix=".toml", delete=False)
@@ -396,6 +440,7 @@ def main() -> int:
         sys.stderr.write(err[-2000:])
     if node.returncode != 0:
         fail(f"node exited with {node.returncode}")
+    figures["twist_node_first_output_s"] = round(twist_type_passes_through(binary), 2)
     print(json.dumps(figures))
     return 0
 
