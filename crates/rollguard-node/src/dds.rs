@@ -23,7 +23,7 @@ use crate::msgs::{
     DiagnosticArray, DiagnosticStatus, Header, Imu, KeyValue, MonitorState, Odometry, Time, Twist,
     TwistStamped,
 };
-use crate::supervisor::{Input, Supervisor, Tick};
+use crate::supervisor::{Input, Now, Supervisor, Tick};
 
 /// Why the node could not start or stopped.
 #[derive(Debug, thiserror::Error)]
@@ -294,8 +294,12 @@ pub fn run(
     ready: impl FnOnce(&[String]),
 ) -> Result<Published, NodeError> {
     let interfaces = crate::interfaces::check(&node_settings.interfaces)?;
+    // Arrivals, ticks and the monitor run on the monotonic clock; system
+    // time only meets header stamps (see `supervisor`).
+    let t0 = Instant::now();
+    let mono_ns = move || t0.elapsed().as_nanos().min(i64::MAX as u128) as i64;
     let mut sup =
-        Supervisor::new(platform, settings, node_settings, now_ns()).map_err(NodeError::Setup)?;
+        Supervisor::new(platform, settings, node_settings, mono_ns()).map_err(NodeError::Setup)?;
     let ctx =
         Context::with_options(ContextOptions::new().domain_id(domain)).map_err(dds("context"))?;
     let node_name = NodeName::new(&node_settings.namespace, &node_settings.name).map_err(|e| {
@@ -391,18 +395,18 @@ pub fn run(
         // Drain everything on every wake: edge-triggered readiness is only a
         // hint, and measurements must be current before a command is decided.
         drain(&odom_sub, &mut sup, Input::Odometry, CAP, |s, m| {
-            let _ = s.on_odometry(now_ns(), stamp_of(m.header.stamp), &m.twist.twist);
+            let _ = s.on_odometry(mono_ns(), stamp_of(m.header.stamp), &m.twist.twist);
         });
         drain(&imu_sub, &mut sup, Input::Imu, CAP, |s, m| {
-            let _ = s.on_imu(now_ns(), stamp_of(m.header.stamp), &m.orientation);
+            let _ = s.on_imu(mono_ns(), stamp_of(m.header.stamp), &m.orientation);
         });
         let new_cmds = match &cmd_sub {
             CmdSub::Stamped(sub) => drain(sub, &mut sup, Input::Command, CAP, |s, m| {
                 last_frame = m.header.frame_id.clone();
-                let _ = s.on_command(now_ns(), stamp_of(m.header.stamp), &m.twist);
+                let _ = s.on_command(mono_ns(), stamp_of(m.header.stamp), &m.twist);
             }),
             CmdSub::Plain(sub) => drain(sub, &mut sup, Input::Command, CAP, |s, m| {
-                let _ = s.on_command(now_ns(), None, &m);
+                let _ = s.on_command(mono_ns(), None, &m);
             }),
         };
         let timer_due = Instant::now() >= next_tick;
@@ -416,7 +420,10 @@ pub fn run(
             }
         }
         let now = now_ns();
-        let tick = sup.tick(now);
+        let tick = sup.tick(Now {
+            mono_ns: mono_ns(),
+            ros_ns: now,
+        });
         out.ticks += 1;
         let stamp = Time::from_ns(now);
         if let Some(cmd) = tick.publish {

@@ -18,7 +18,7 @@
 //! s.on_command(0, None, &msgs::Twist::planar(0.5, 0.0)).unwrap();
 //! s.on_odometry(0, None, &msgs::Twist::planar(0.5, 0.0)).unwrap();
 //! s.on_imu(0, None, &msgs::Quaternion::default()).unwrap();
-//! let tick = s.tick(20_000_000);
+//! let tick = s.tick(rollguard_node::supervisor::Now::same(20_000_000));
 //! assert_eq!(tick.publish.unwrap().v_mps, 0.5); // flat ground: unchanged
 //! ```
 

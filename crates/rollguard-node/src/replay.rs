@@ -16,7 +16,7 @@ use serde::Serialize;
 
 use crate::dds::resolve_topic;
 use crate::msgs::{Imu, Odometry, Twist, TwistStamped};
-use crate::supervisor::{Input, Supervisor, Tick};
+use crate::supervisor::{Input, Now, Supervisor, Tick};
 
 /// Why a bag cannot be replayed.
 #[derive(Debug, thiserror::Error)]
@@ -240,7 +240,7 @@ pub fn replay(
     for m in msgs {
         let t = m.log_time_ns as i64;
         while next_tick <= t {
-            ticks.push((next_tick, sup.tick(next_tick)));
+            ticks.push((next_tick, sup.tick(Now::same(next_tick))));
             next_tick += period_ns;
         }
         if m.topic == topics[1] {
@@ -268,7 +268,7 @@ pub fn replay(
                 Some((s, twist)) => {
                     let _ = sup.on_command(t, s, &twist);
                     // The node decides at once on a new command.
-                    ticks.push((t, sup.tick(t)));
+                    ticks.push((t, sup.tick(Now::same(t))));
                 }
                 None => sup.count_malformed(Input::Command),
             }

@@ -4,9 +4,11 @@
 //! [`Monitor::step`] per tick. The ROS node and `rollguard replay` both drive
 //! this, so a bag replays exactly as the node would have decided.
 //!
-//! Times are nanoseconds on one clock (the node: system time, which is what
-//! ROS stamps use; replay: the bag's log time). The monitor's own clock is
-//! seconds since the supervisor was made.
+//! Two clocks, in nanoseconds ([`Now`]): a monotonic one for arrivals, the
+//! tick times and the monitor's own clock (seconds since the supervisor was
+//! made), and ROS time (system time) only to compare with header stamps. A
+//! system-clock step (NTP, chrony at boot) then cannot freeze the monitor or
+//! make old messages look fresh. Replay uses the bag's log time for both.
 
 use rollguard_config::{FailurePolicy, NodeSettings, Timeouts};
 use rollguard_core::{
@@ -215,6 +217,25 @@ impl Tick {
     }
 }
 
+/// One instant on the node's two clocks, ns.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Now {
+    /// Monotonic clock: arrivals, ticks, the monitor's time.
+    pub mono_ns: i64,
+    /// ROS time (system clock): compared with header stamps only.
+    pub ros_ns: i64,
+}
+
+impl Now {
+    /// Both clocks at `ns` (replay, tests).
+    pub fn same(ns: i64) -> Self {
+        Self {
+            mono_ns: ns,
+            ros_ns: ns,
+        }
+    }
+}
+
 #[derive(Clone, Copy, Debug)]
 struct Latest<T> {
     value: T,
@@ -223,12 +244,13 @@ struct Latest<T> {
 }
 
 impl<T> Latest<T> {
-    /// Age, s: the larger of now − stamp (when stamped) and now − arrival.
-    fn age_s(&self, now_ns: i64) -> f64 {
-        let arrival = (now_ns - self.arrival_ns) as f64 * 1e-9;
+    /// Age, s: the larger of now − stamp (ROS time, when stamped) and
+    /// now − arrival (monotonic).
+    fn age_s(&self, now: Now) -> f64 {
+        let arrival = (now.mono_ns - self.arrival_ns) as f64 * 1e-9;
         let stamp = self
             .stamp_ns
-            .map_or(f64::NEG_INFINITY, |s| (now_ns - s) as f64 * 1e-9);
+            .map_or(f64::NEG_INFINITY, |s| (now.ros_ns - s) as f64 * 1e-9);
         arrival.max(stamp).max(0.0)
     }
 }
@@ -278,7 +300,7 @@ fn check_plausible(
 }
 
 impl Supervisor {
-    /// A supervisor whose monitor clock starts at `start_ns`.
+    /// A supervisor whose monitor clock starts at `start_ns` (monotonic).
     pub fn new(
         platform: Platform,
         settings: Settings,
@@ -430,27 +452,27 @@ impl Supervisor {
         latest: &Option<Latest<T>>,
         input: Input,
         timeout_s: Option<f64>,
-        now_ns: i64,
+        now: Now,
     ) -> Result<(T, f64), InputFault> {
         let Some(l) = latest else {
             return Err(InputFault::Missing(input));
         };
-        let age_s = l.age_s(now_ns);
+        let age_s = l.age_s(now);
         match timeout_s {
             Some(t) if age_s > t => Err(InputFault::Stale { input, age_s }),
             _ => Ok((l.value, age_s)),
         }
     }
 
-    /// One decision at `now_ns`.
-    pub fn tick(&mut self, now_ns: i64) -> Tick {
-        let now_s = (now_ns - self.epoch_ns) as f64 * 1e-9;
+    /// One decision at `now`.
+    pub fn tick(&mut self, now: Now) -> Tick {
+        let now_s = (now.mono_ns - self.epoch_ns) as f64 * 1e-9;
         let mut fault = None;
         let proposed = if self.command_rejected {
             fault = Some(InputFault::RejectedCommand);
             Twist::ZERO
         } else {
-            match Self::freshness(&self.command, Input::Command, self.timeouts.cmd_s, now_ns) {
+            match Self::freshness(&self.command, Input::Command, self.timeouts.cmd_s, now) {
                 Ok((c, _)) => c,
                 Err(f) => {
                     fault = Some(f);
@@ -458,13 +480,8 @@ impl Supervisor {
                 }
             }
         };
-        let odom = Self::freshness(
-            &self.odometry,
-            Input::Odometry,
-            self.timeouts.odom_s,
-            now_ns,
-        );
-        let imu = Self::freshness(&self.imu, Input::Imu, self.timeouts.imu_s, now_ns);
+        let odom = Self::freshness(&self.odometry, Input::Odometry, self.timeouts.odom_s, now);
+        let imu = Self::freshness(&self.imu, Input::Imu, self.timeouts.imu_s, now);
         let decision = match (odom, imu) {
             (Ok((twist, odom_age_s)), Ok((attitude, imu_age_s))) => {
                 let state = MeasuredState {
@@ -581,7 +598,7 @@ mod tests {
     fn flat_ground_passes_the_command_through_unchanged() {
         let mut s = sup(FailurePolicy::PublishZero);
         feed(&mut s, 10 * MS, (0.5, 0.3), (0.5, 0.3), level_quat());
-        let t = s.tick(20 * MS);
+        let t = s.tick(Now::same(20 * MS));
         assert_eq!(t.fault, None);
         assert_eq!(t.decision.action, Action::Pass);
         assert_eq!(
@@ -604,7 +621,7 @@ mod tests {
             (1.0, 2.0),
             side_slope_quat(45.0),
         );
-        let t = s.tick(20 * MS);
+        let t = s.tick(Now::same(20 * MS));
         assert_eq!(t.decision.action, Action::Brake);
         assert_ne!(t.decision.class, Class::Safeable);
         assert_eq!(t.publish, Some(Twist::ZERO));
@@ -619,7 +636,7 @@ mod tests {
         s.on_odometry(600 * MS, Some(600 * MS), &msgs::Twist::planar(0.5, 0.0))
             .unwrap();
         s.on_imu(600 * MS, Some(600 * MS), &level_quat()).unwrap();
-        let t = s.tick(600 * MS);
+        let t = s.tick(Now::same(600 * MS));
         assert!(matches!(
             t.fault,
             Some(InputFault::Stale {
@@ -639,7 +656,7 @@ mod tests {
         s.on_command(300 * MS, None, &msgs::Twist::planar(0.5, 0.0))
             .unwrap();
         s.on_imu(300 * MS, None, &level_quat()).unwrap();
-        let t = s.tick(300 * MS);
+        let t = s.tick(Now::same(300 * MS));
         assert_eq!(t.reason_code(), "stale_odometry");
         assert_eq!(t.decision.action, Action::Brake);
         assert_eq!(t.publish, None);
@@ -651,7 +668,7 @@ mod tests {
         let mut s = sup(FailurePolicy::PublishZero);
         feed(&mut s, 1000 * MS, (0.5, 0.0), (0.5, 0.0), level_quat());
         s.on_imu(1000 * MS, Some(100 * MS), &level_quat()).unwrap();
-        let t = s.tick(1000 * MS);
+        let t = s.tick(Now::same(1000 * MS));
         assert_eq!(t.reason_code(), "stale_imu");
     }
 
@@ -662,14 +679,14 @@ mod tests {
         let bad = msgs::Twist::planar(f64::NAN, 0.0);
         let e = s.on_command(MS, None, &bad).unwrap_err();
         assert!(e.to_string().contains("linear.x"), "{e}");
-        let t = s.tick(2 * MS);
+        let t = s.tick(Now::same(2 * MS));
         assert_eq!(t.reason_code(), "rejected_command");
         assert_eq!(t.publish, Some(Twist::ZERO));
         assert_eq!(s.counters().command.rejected, 1);
         // A valid command releases it.
         s.on_command(3 * MS, None, &msgs::Twist::planar(0.5, 0.0))
             .unwrap();
-        assert_eq!(s.tick(4 * MS).fault, None);
+        assert_eq!(s.tick(Now::same(4 * MS)).fault, None);
     }
 
     #[test]
@@ -678,7 +695,7 @@ mod tests {
         feed(&mut s, 0, (0.0, 0.0), (0.0, 0.0), level_quat());
         s.on_command(MS, None, &msgs::Twist::planar(1.5, 0.0))
             .unwrap();
-        let t = s.tick(2 * MS);
+        let t = s.tick(Now::same(2 * MS));
         assert_eq!(t.proposed.v_mps, husky().limits.v_max_mps);
         assert!(s
             .on_command(MS, None, &msgs::Twist::planar(1e6, 0.0))
@@ -700,7 +717,42 @@ mod tests {
             s.on_imu(0, None, &zero),
             Err(Rejection::NotUnitQuaternion { .. })
         ));
-        assert_eq!(s.tick(MS).reason_code(), "no_imu");
+        assert_eq!(s.tick(Now::same(MS)).reason_code(), "no_imu");
+    }
+
+    #[test]
+    fn a_system_clock_step_back_neither_freezes_the_monitor_nor_freshens_inputs() {
+        let mut s = sup(FailurePolicy::PublishZero);
+        // Monotonic 0..; ROS time starts at 1000 s and steps back 10 s.
+        let ros0 = 1_000_000 * MS;
+        let at = |mono: i64, ros: i64| Now {
+            mono_ns: mono,
+            ros_ns: ros,
+        };
+        for k in 0..10 {
+            let mono = k * 20 * MS;
+            s.on_command(mono, Some(ros0 + mono), &msgs::Twist::planar(0.5, 0.0))
+                .unwrap();
+            s.on_odometry(mono, Some(ros0 + mono), &msgs::Twist::planar(0.5, 0.0))
+                .unwrap();
+            s.on_imu(mono, Some(ros0 + mono), &level_quat()).unwrap();
+            assert_eq!(s.tick(at(mono, ros0 + mono)).fault, None);
+        }
+        // The step: ROS time 10 s earlier, stamps follow it.
+        let mono = 200 * MS;
+        let ros = ros0 - 10_000 * MS;
+        s.on_command(mono, Some(ros), &msgs::Twist::planar(0.5, 0.0))
+            .unwrap();
+        s.on_odometry(mono, Some(ros), &msgs::Twist::planar(0.5, 0.0))
+            .unwrap();
+        s.on_imu(mono, Some(ros), &level_quat()).unwrap();
+        let t = s.tick(at(mono + 20 * MS, ros + 20 * MS));
+        assert_eq!(t.fault, None, "{}", t.reason_text());
+        assert_eq!(t.decision.action, rollguard_core::Action::Pass);
+        // Inputs that stop arriving still go stale on the monotonic clock,
+        // even if ROS time went back.
+        let t = s.tick(at(mono + 400 * MS, ros - 5_000 * MS));
+        assert_eq!(t.reason_code(), "stale_odometry");
     }
 
     #[test]
@@ -719,7 +771,7 @@ mod tests {
         };
         let mut s = Supervisor::new(husky(), settings, &node, 0).unwrap();
         feed(&mut s, 0, (0.5, 0.0), (0.5, 0.0), level_quat());
-        let t = s.tick(100_000 * MS);
+        let t = s.tick(Now::same(100_000 * MS));
         assert_eq!(t.fault, None);
         assert_eq!(
             t.publish,
