@@ -162,6 +162,47 @@ fn score(pairs: impl Iterator<Item = (f64, f64)>) -> PredictorScore {
     }
 }
 
+/// What one channel (turn rate or speed) of a step offers the envelope
+/// fit: |commanded value|, the measured series, the model's prediction.
+type ChannelOf<'a> = dyn Fn(&'a Step) -> Option<(f64, &'a Vec<f64>, f64)> + 'a;
+
+/// The Eq. 11 envelope of one channel over `steps`, and its held-out
+/// coverage (fit on one half, test on the other, both ways, mean).
+fn fit_channel<'a>(
+    steps: &[&'a Step],
+    halves: &[(&Vec<&'a Step>, &Vec<&'a Step>); 2],
+    opt: &Options,
+    x_max: f64,
+    channel: &ChannelOf<'a>,
+) -> Option<(Envelope, f64)> {
+    let points = |ss: &[&'a Step]| -> Vec<(f64, f64)> {
+        ss.iter()
+            .filter_map(|s| channel(s))
+            .map(|(x, m, p)| (x, step_error(m, &vec![p; m.len()], opt.quantile)))
+            .collect()
+    };
+    let errors = |ss: &[&'a Step]| -> Vec<(f64, Vec<f64>)> {
+        ss.iter()
+            .filter_map(|s| channel(s))
+            .map(|(x, m, p)| (x, m.iter().map(|y| (y - p).abs()).collect()))
+            .collect()
+    };
+    let envelope = fit_envelope(points(steps), opt.safety_factor, x_max)?;
+    let cov: Vec<f64> = halves
+        .iter()
+        .filter_map(|(fit_on, test_on)| {
+            fit_envelope(points(fit_on), opt.safety_factor, x_max)
+                .map(|e| coverage(e.coefficients, &errors(test_on)))
+        })
+        .collect();
+    let heldout = if cov.is_empty() {
+        f64::NAN
+    } else {
+        cov.iter().sum::<f64>() / cov.len() as f64
+    };
+    Some((envelope, heldout))
+}
+
 /// Runs the calibration of `base` on `rows`.
 pub fn calibrate(
     rows: &[Row],
@@ -216,16 +257,9 @@ pub fn calibrate(
         platform.kinematics.controller_track_multiplier = m;
     }
     let controller = VelocityController::new(&platform, 0.01);
-    let model_w = |cmd: (f64, f64)| {
-        controller
-            .realised(controller.target(Twist::new(cmd.0, cmd.1)))
-            .w_radps
-    };
-    let model_v = |cmd: (f64, f64)| {
-        controller
-            .realised(controller.target(Twist::new(cmd.0, cmd.1)))
-            .v_mps
-    };
+    let model = |cmd: (f64, f64)| controller.realised(controller.target(Twist::new(cmd.0, cmd.1)));
+    let model_w = |cmd: (f64, f64)| model(cmd).w_radps;
+    let model_v = |cmd: (f64, f64)| model(cmd).v_mps;
 
     let step_reports: Vec<StepReport> = all
         .iter()
@@ -260,25 +294,7 @@ pub fn calibrate(
             }
         })
         .collect();
-    let pts = |ss: &[&Step]| -> Vec<(f64, f64)> {
-        ss.iter()
-            .map(|s| {
-                (
-                    s.cmd.1.abs(),
-                    step_error(
-                        &s.w_measured,
-                        &vec![model_w(s.cmd); s.w_measured.len()],
-                        opt.quantile,
-                    ),
-                )
-            })
-            .collect()
-    };
-    let everything: Vec<&Step> = all.iter().collect();
-    let w_max = base.limits.w_max_radps;
-    let envelope = fit_envelope(pts(&everything), opt.safety_factor, w_max)
-        .ok_or(CalibrationError::TooFewSteps(all.len()))?;
-    // Held-out coverage, both halves.
+    // Held-out halves: even and odd steps.
     let (even, odd): (Vec<&Step>, Vec<&Step>) = {
         let mut e = Vec::new();
         let mut o = Vec::new();
@@ -291,74 +307,21 @@ pub fn calibrate(
         }
         (e, o)
     };
-    let errs = |ss: &[&Step]| -> Vec<(f64, Vec<f64>)> {
-        ss.iter()
-            .map(|s| {
-                (
-                    s.cmd.1.abs(),
-                    s.w_measured
-                        .iter()
-                        .map(|w| (w - model_w(s.cmd)).abs())
-                        .collect(),
-                )
-            })
-            .collect()
-    };
-    let mut cov = Vec::new();
-    for (fit_on, test_on) in [(&even, &odd), (&odd, &even)] {
-        if let Some(e) = fit_envelope(pts(fit_on), opt.safety_factor, w_max) {
-            cov.push(coverage(e.coefficients, &errs(test_on)));
-        }
-    }
-    let heldout_coverage = if cov.is_empty() {
-        f64::NAN
-    } else {
-        cov.iter().sum::<f64>() / cov.len() as f64
-    };
-    // The speed envelope, the same way in |v_c|.
-    let v_pts = |ss: &[&Step]| -> Vec<(f64, f64)> {
-        ss.iter()
-            .filter(|s| !s.v_measured.is_empty())
-            .map(|s| {
-                (
-                    s.cmd.0.abs(),
-                    step_error(
-                        &s.v_measured,
-                        &vec![model_v(s.cmd); s.v_measured.len()],
-                        opt.quantile,
-                    ),
-                )
-            })
-            .collect()
-    };
-    let v_errs = |ss: &[&Step]| -> Vec<(f64, Vec<f64>)> {
-        ss.iter()
-            .filter(|s| !s.v_measured.is_empty())
-            .map(|s| {
-                (
-                    s.cmd.0.abs(),
-                    s.v_measured
-                        .iter()
-                        .map(|v| (v - model_v(s.cmd)).abs())
-                        .collect(),
-                )
-            })
-            .collect()
-    };
+    let everything: Vec<&Step> = all.iter().collect();
+    let halves = [(&even, &odd), (&odd, &even)];
+    let turn = fit_channel(&everything, &halves, opt, base.limits.w_max_radps, &|s| {
+        Some((s.cmd.1.abs(), &s.w_measured, model_w(s.cmd)))
+    })
+    .ok_or(CalibrationError::TooFewSteps(all.len()))?;
+    let (envelope, heldout_coverage) = turn;
+    // The speed envelope, the same way in |v_c|; steps too short for the
+    // position window have no speed.
     let v_max = base.limits.v_max_mps;
-    let speed_envelope = fit_envelope(v_pts(&everything), opt.safety_factor, v_max)
+    let (speed_envelope, speed_heldout_coverage) =
+        fit_channel(&everything, &halves, opt, v_max, &|s| {
+            (!s.v_measured.is_empty()).then(|| (s.cmd.0.abs(), &s.v_measured, model_v(s.cmd)))
+        })
         .ok_or(CalibrationError::TooFewSteps(all.len()))?;
-    let mut v_cov = Vec::new();
-    for (fit_on, test_on) in [(&even, &odd), (&odd, &even)] {
-        if let Some(e) = fit_envelope(v_pts(fit_on), opt.safety_factor, v_max) {
-            v_cov.push(coverage(e.coefficients, &v_errs(test_on)));
-        }
-    }
-    let speed_heldout_coverage = if v_cov.is_empty() {
-        f64::NAN
-    } else {
-        v_cov.iter().sum::<f64>() / v_cov.len() as f64
-    };
     let v_score = |f: &dyn Fn(&Step) -> f64| {
         let s = score(
             all.iter()
