@@ -136,6 +136,12 @@ pub fn load_monitor_file(path: &Path) -> Result<MonitorFile, ConfigError> {
     parse_monitor_file(&path.display().to_string(), &text)
 }
 
+/// [`load_monitor_file`] when a path is given, the built-in defaults when
+/// not.
+pub fn load_monitor_file_or_default(path: Option<&Path>) -> Result<MonitorFile, ConfigError> {
+    path.map_or_else(|| Ok(MonitorFile::default()), load_monitor_file)
+}
+
 fn read(path: &Path) -> Result<String, ConfigError> {
     std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
         path: path.to_path_buf(),

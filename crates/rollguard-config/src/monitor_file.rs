@@ -23,8 +23,8 @@ pub struct RawMonitorFile {
     pub node: RawNode,
 }
 
-/// A validated monitor file.
-#[derive(Clone, Debug, PartialEq)]
+/// A validated monitor file; the default is what an empty file gives.
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct MonitorFile {
     /// The monitor's settings.
     pub monitor: Settings,

@@ -4,7 +4,7 @@ use std::ffi::OsString;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::Result;
-use rollguard_config::{CommandType, MonitorFile, NodeSettings};
+use rollguard_config::CommandType;
 
 use crate::{args, UsageError};
 
@@ -69,13 +69,9 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
         }
     }
     let loaded = rollguard_config::load_platform(&platform)?;
-    let file = match &config {
-        Some(path) => rollguard_config::load_monitor_file(std::path::Path::new(path))?,
-        None => MonitorFile {
-            monitor: Default::default(),
-            node: NodeSettings::default(),
-        },
-    };
+    let file = rollguard_config::load_monitor_file_or_default(
+        config.as_deref().map(std::path::Path::new),
+    )?;
     let mut node = file.node;
     // Command-line names go through the same validation as the file's.
     if name.is_some() || namespace.is_some() {

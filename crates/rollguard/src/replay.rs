@@ -5,7 +5,6 @@ use std::ffi::OsString;
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
-use rollguard_config::{MonitorFile, NodeSettings};
 use serde_json::json;
 
 use crate::{args, UsageError};
@@ -62,13 +61,9 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
         return Err(UsageError(format!("missing BAG.mcap\n\n{HELP}")).into());
     };
     let loaded = rollguard_config::load_platform(&platform)?;
-    let file = match &config {
-        Some(path) => rollguard_config::load_monitor_file(std::path::Path::new(path))?,
-        None => MonitorFile {
-            monitor: Default::default(),
-            node: NodeSettings::default(),
-        },
-    };
+    let file = rollguard_config::load_monitor_file_or_default(
+        config.as_deref().map(std::path::Path::new),
+    )?;
     let started = std::time::Instant::now();
     let (messages, topics) = rollguard_bag::read_bag_with_topics(&bag)
         .with_context(|| format!("reading {}", bag.display()))?;
