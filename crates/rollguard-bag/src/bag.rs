@@ -193,15 +193,16 @@ pub fn read_bag_with_topics(path: &Path) -> Result<(Vec<BagMessage>, Vec<BagTopi
             path: p.clone(),
             source,
         })?;
+        let type_name = m
+            .channel
+            .schema
+            .as_ref()
+            .map(|s| s.name.clone())
+            .unwrap_or_default();
         if !topics.iter().any(|t| t.topic == m.channel.topic) {
             topics.push(BagTopic {
                 topic: m.channel.topic.clone(),
-                type_name: m
-                    .channel
-                    .schema
-                    .as_ref()
-                    .map(|s| s.name.clone())
-                    .unwrap_or_default(),
+                type_name: type_name.clone(),
                 definition: m
                     .channel
                     .schema
@@ -212,12 +213,7 @@ pub fn read_bag_with_topics(path: &Path) -> Result<(Vec<BagMessage>, Vec<BagTopi
         }
         out.push(BagMessage {
             topic: m.channel.topic.clone(),
-            type_name: m
-                .channel
-                .schema
-                .as_ref()
-                .map(|s| s.name.clone())
-                .unwrap_or_default(),
+            type_name,
             log_time_ns: m.log_time,
             data: m.data.into_owned(),
         });

@@ -258,7 +258,6 @@ impl<T> Latest<T> {
 /// The node's logic without the transport.
 pub struct Supervisor {
     monitor: Monitor,
-    limits: (f64, f64),
     timeouts: Timeouts,
     on_failure: FailurePolicy,
     epoch_ns: i64,
@@ -281,6 +280,7 @@ fn check_finite(input: Input, fields: &[(&'static str, f64)]) -> Result<(), Reje
     }
 }
 
+/// `value` if it is within [`PLAUSIBLE_FACTOR`] × `limit`.
 fn check_plausible(
     input: Input,
     field: &'static str,
@@ -296,9 +296,8 @@ fn check_plausible(
             limit: bound,
         });
     }
-    Ok(value.clamp(-limit, limit))
+    Ok(value)
 }
-
 impl Supervisor {
     /// A supervisor whose monitor clock starts at `start_ns` (monotonic).
     pub fn new(
@@ -307,10 +306,8 @@ impl Supervisor {
         node: &NodeSettings,
         start_ns: i64,
     ) -> Result<Self, SetupError> {
-        let limits = (platform.limits.v_max_mps, platform.limits.w_max_radps);
         Ok(Self {
             monitor: Monitor::new(platform, settings)?,
-            limits,
             timeouts: node.timeouts,
             on_failure: node.on_failure,
             epoch_ns: start_ns,
@@ -321,6 +318,12 @@ impl Supervisor {
             counters: Counters::default(),
             last_rejection: None,
         })
+    }
+
+    /// The platform's speed and turn-rate limits, m/s and rad/s.
+    fn limits(&self) -> (f64, f64) {
+        let l = &self.monitor.platform().limits;
+        (l.v_max_mps, l.w_max_radps)
     }
 
     /// The counts so far.
@@ -361,11 +364,14 @@ impl Supervisor {
         stamp_ns: Option<i64>,
         twist: &crate::msgs::Twist,
     ) -> Result<(), Rejection> {
-        let (v_max, w_max) = self.limits;
+        let (v_max, w_max) = self.limits();
         let r = twist_fields(Input::Command, twist).and_then(|_| {
             Ok(Twist {
-                v_mps: check_plausible(Input::Command, "linear.x", twist.linear.x, v_max)?,
-                w_radps: check_plausible(Input::Command, "angular.z", twist.angular.z, w_max)?,
+                // Saturated to the limits, as the platform's controller would.
+                v_mps: check_plausible(Input::Command, "linear.x", twist.linear.x, v_max)?
+                    .clamp(-v_max, v_max),
+                w_radps: check_plausible(Input::Command, "angular.z", twist.angular.z, w_max)?
+                    .clamp(-w_max, w_max),
             })
         });
         match self.accept(Input::Command, r) {
@@ -393,16 +399,17 @@ impl Supervisor {
         stamp_ns: Option<i64>,
         twist: &crate::msgs::Twist,
     ) -> Result<(), Rejection> {
-        let (v_max, w_max) = self.limits;
+        let (v_max, w_max) = self.limits();
         let r = twist_fields(Input::Odometry, twist).and_then(|_| {
             // Measured values are not saturated: only implausible ones go.
-            let v = check_plausible(Input::Odometry, "twist.linear.x", twist.linear.x, v_max)
-                .map(|_| twist.linear.x)?;
-            let w = check_plausible(Input::Odometry, "twist.angular.z", twist.angular.z, w_max)
-                .map(|_| twist.angular.z)?;
             Ok(Twist {
-                v_mps: v,
-                w_radps: w,
+                v_mps: check_plausible(Input::Odometry, "twist.linear.x", twist.linear.x, v_max)?,
+                w_radps: check_plausible(
+                    Input::Odometry,
+                    "twist.angular.z",
+                    twist.angular.z,
+                    w_max,
+                )?,
             })
         });
         let value = self.accept(Input::Odometry, r)?;
