@@ -54,14 +54,7 @@ pub fn index_svg(title: &str, r: &Replay) -> String {
     for w in r.ticks.windows(2) {
         if intervened(&w[0].1) {
             for ax in [&top, &bottom] {
-                svg.rect(
-                    ax.sx(t(w[0].0)),
-                    ax.px.1,
-                    (ax.sx(t(w[1].0)) - ax.sx(t(w[0].0))).max(0.5),
-                    ax.px.3,
-                    "#D55E00",
-                    0.2,
-                );
+                ax.shade_x(&mut svg, t(w[0].0), t(w[1].0));
             }
         }
     }

@@ -6,6 +6,9 @@
 
 use std::fmt::Write;
 
+/// Fill of shaded intervals ([`Axes::shade_x`]).
+pub const INTERVENTION_FILL: &str = "#D55E00";
+
 /// Colours per series, colour-blind safe (Okabe–Ito).
 pub const PALETTE: [&str; 6] = [
     "#000000", "#E69F00", "#0072B2", "#009E73", "#D55E00", "#CC79A7",
@@ -101,6 +104,20 @@ impl Axes {
     /// Data → pixel y.
     pub fn sy(&self, y: f64) -> f64 {
         self.px.1 + self.px.3 - (y - self.y.0) / (self.y.1 - self.y.0).max(1e-12) * self.px.3
+    }
+
+    /// Shades the full height of the plot between data x0 and x1 (at least
+    /// half a pixel wide): an interval such as a monitor intervention.
+    pub fn shade_x(&self, svg: &mut Svg, x0: f64, x1: f64) {
+        let (l, r) = (self.sx(x0), self.sx(x1));
+        svg.rect(
+            l,
+            self.px.1,
+            (r - l).max(0.5),
+            self.px.3,
+            INTERVENTION_FILL,
+            0.2,
+        );
     }
 
     /// Frame, ticks and labels.

@@ -359,14 +359,7 @@ pub fn timeline_svg(
     );
     for w in r.trace.windows(2) {
         if w[0].action != rollguard_core::Action::Pass {
-            svg.rect(
-                top.sx(w[0].t_s),
-                top.px.1,
-                (top.sx(w[1].t_s) - top.sx(w[0].t_s)).max(0.5),
-                top.px.3,
-                "#D55E00",
-                0.2,
-            );
+            top.shade_x(&mut svg, w[0].t_s, w[1].t_s);
         }
     }
     let now: Vec<(f64, f64)> = r
