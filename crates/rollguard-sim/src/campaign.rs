@@ -8,6 +8,7 @@ use std::time::Instant;
 
 use crate::scenario::{PlannedTrial, Scenario};
 use crate::trial::{run_trial, MonitorChoice, TrialError, TrialResult, TrialSpec};
+use crate::vehicle::RollDirection;
 
 /// One trial in one mode, with its result.
 #[derive(Clone, Debug)]
@@ -118,6 +119,8 @@ pub struct ModeSummary {
     pub rollovers: usize,
     /// Rollovers toward the right.
     pub rollovers_right: usize,
+    /// Of those, over the front or rear axle (a pitch-over).
+    pub pitch_overs: usize,
     /// Largest tilt over all runs, deg.
     pub max_tilt_deg: f64,
     /// Mean path length, m.
@@ -163,7 +166,11 @@ pub fn summarize(result: &CampaignResult, modes: &[MonitorChoice]) -> Vec<ModeSu
                 rollovers: rs.iter().filter(|r| r.result.rolled).count(),
                 rollovers_right: rs
                     .iter()
-                    .filter(|r| r.result.roll_toward_right == Some(true))
+                    .filter(|r| r.result.roll_direction == Some(RollDirection::Right))
+                    .count(),
+                pitch_overs: rs
+                    .iter()
+                    .filter(|r| r.result.roll_direction.is_some_and(RollDirection::is_pitch))
                     .count(),
                 max_tilt_deg: rs.iter().map(|r| r.result.max_tilt_deg).fold(0.0, f64::max),
                 mean_distance_m: rs.iter().map(|r| r.result.distance_m).sum::<f64>() / n,

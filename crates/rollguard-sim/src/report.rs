@@ -12,6 +12,7 @@ use serde_json::{json, Value};
 use crate::campaign::{CampaignResult, ModeSummary};
 use crate::scenario::Scenario;
 use crate::trial::{MonitorChoice, TrialResult};
+use crate::vehicle::RollDirection;
 use rollguard_plot::{Axes, Svg, PALETTE};
 
 fn num(x: f64) -> Value {
@@ -77,6 +78,7 @@ pub fn summary_json(
                     "runs": m.runs,
                     "rollovers": m.rollovers,
                     "rollovers_toward_right": m.rollovers_right,
+                    "pitch_overs": m.pitch_overs,
                     "max_tilt_deg": num(m.max_tilt_deg),
                     "mean_distance_m": num(m.mean_distance_m),
                     "intervention_fraction": num(m.intervention_fraction),
@@ -124,7 +126,7 @@ pub fn summary_json(
 
 /// One CSV row per run.
 pub fn runs_csv(scenario: &Scenario, result: &CampaignResult) -> String {
-    let mut s = String::from("mode,trial,platform,program,cmd_v_mps,cmd_w_radps,slope_deg,friction,start_heading_deg,rolled,roll_time_s,roll_side,max_tilt_deg,liftoff_s,distance_m,sim_time_s,safeable_s,critical_s,unsafe_s,unknown_s,intervention_fraction,waypoints_reached,waypoints_total,wall_s\n");
+    let mut s = String::from("mode,trial,platform,program,cmd_v_mps,cmd_w_radps,slope_deg,friction,start_heading_deg,rolled,roll_time_s,roll_direction,max_tilt_deg,liftoff_s,distance_m,sim_time_s,safeable_s,critical_s,unsafe_s,unknown_s,intervention_fraction,waypoints_reached,waypoints_total,wall_s\n");
     for r in &result.runs {
         let t = &scenario.trials[r.trial];
         let x = &r.result;
@@ -143,7 +145,7 @@ pub fn runs_csv(scenario: &Scenario, result: &CampaignResult) -> String {
             t.start_yaw_rad.to_degrees(),
             x.rolled,
             x.roll_time_s.map_or(String::new(), |v| format!("{v:.2}")),
-            x.roll_toward_right.map_or("", |r| if r { "right" } else { "left" }),
+            x.roll_direction.map_or("", RollDirection::as_str),
             x.max_tilt_deg,
             x.liftoff_s,
             x.distance_m,

@@ -14,7 +14,7 @@ use rollguard_core::{Action, Class, MeasuredState, Mode, Monitor, Platform, Sett
 use crate::autonomy::{Autonomy, Program};
 use crate::controller::DiffDrive;
 use crate::sensors::{SensorSettings, Sensors};
-use crate::vehicle::{PhysicsSettings, World};
+use crate::vehicle::{PhysicsSettings, RollDirection, World};
 
 /// Which monitor runs in the loop.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -135,8 +135,8 @@ pub struct TrialResult {
     pub rolled: bool,
     /// When (since the program started), s.
     pub roll_time_s: Option<f64>,
-    /// Toward which side (true = right).
-    pub roll_toward_right: Option<bool>,
+    /// Over which tip line it went.
+    pub roll_direction: Option<RollDirection>,
     /// Largest tilt from the slope normal, deg.
     pub max_tilt_deg: f64,
     /// Time with at least one wheel off the ground, s.
@@ -219,7 +219,7 @@ pub fn run_trial(spec: &TrialSpec) -> Result<TrialResult, TrialError> {
     let mut result = TrialResult {
         rolled: false,
         roll_time_s: None,
-        roll_toward_right: None,
+        roll_direction: None,
         max_tilt_deg: 0.0,
         liftoff_s: 0.0,
         distance_m: 0.0,
@@ -316,7 +316,7 @@ pub fn run_trial(spec: &TrialSpec) -> Result<TrialResult, TrialError> {
         if after.tilt_rad > spec.rollover_tilt_rad {
             result.rolled = true;
             result.roll_time_s = Some(world.time_s() - t0);
-            result.roll_toward_right = Some(after.roll_toward_right);
+            result.roll_direction = Some(after.lean);
             break;
         }
     }

@@ -37,6 +37,53 @@ pub struct PhysicsSettings {
     pub motor_gain_nms_per_rad: f64,
 }
 
+/// Over which tip line a tilted chassis leans: a side (a roll-over, what
+/// the monitor's index covers) or an end (a pitch-over, which it does not).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RollDirection {
+    /// Over the left wheels.
+    Left,
+    /// Over the right wheels.
+    Right,
+    /// Over the front axle (nose down).
+    Forward,
+    /// Over the rear axle (nose up).
+    Backward,
+}
+
+impl RollDirection {
+    /// From the slope-normal components of the chassis forward (x) and left
+    /// (y) axes: the axis further out of the plane says roll or pitch.
+    pub fn of_lean(forward_up: f64, left_up: f64) -> Self {
+        if forward_up.abs() > left_up.abs() {
+            if forward_up > 0.0 {
+                Self::Backward
+            } else {
+                Self::Forward
+            }
+        } else if left_up > 0.0 {
+            Self::Right
+        } else {
+            Self::Left
+        }
+    }
+
+    /// Lower-case name, as in the CSV.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Left => "left",
+            Self::Right => "right",
+            Self::Forward => "forward",
+            Self::Backward => "backward",
+        }
+    }
+
+    /// Over an end rather than a side.
+    pub fn is_pitch(self) -> bool {
+        matches!(self, Self::Forward | Self::Backward)
+    }
+}
+
 /// What the physics engine knows (ground truth; the monitor never sees it).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Truth {
@@ -46,8 +93,8 @@ pub struct Truth {
     pub yaw_rad: f64,
     /// Angle between the chassis up axis and the slope normal, rad.
     pub tilt_rad: f64,
-    /// Sign of the tilt's roll component: + when the left side is up (rolling toward the right).
-    pub roll_toward_right: bool,
+    /// Which way the chassis is tilted: the tip line it leans over.
+    pub lean: RollDirection,
     /// Chassis orientation (x, y, z, w), world.
     pub orientation: [f64; 4],
     /// Chassis linear velocity, world, m/s.
@@ -261,7 +308,7 @@ impl World {
                 position_m: [0.0; 3],
                 yaw_rad: 0.0,
                 tilt_rad: 0.0,
-                roll_toward_right: false,
+                lean: RollDirection::Right,
                 orientation: [0.0, 0.0, 0.0, 1.0],
                 linvel_mps: [0.0; 3],
                 angvel_radps: [0.0; 3],
@@ -289,7 +336,7 @@ impl World {
             position_m: [p.x as f64, p.y as f64, p.z as f64],
             yaw_rad: (fwd.y as f64).atan2(fwd.x as f64),
             tilt_rad: (up.z as f64).clamp(-1.0, 1.0).acos(),
-            roll_toward_right: left.z > 0.0,
+            lean: RollDirection::of_lean(fwd.z as f64, left.z as f64),
             orientation: [q.x as f64, q.y as f64, q.z as f64, q.w as f64],
             linvel_mps: [lv.x as f64, lv.y as f64, lv.z as f64],
             angvel_radps: [av.x as f64, av.y as f64, av.z as f64],
