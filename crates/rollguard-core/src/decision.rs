@@ -40,7 +40,10 @@ pub enum Action {
     Pass,
     /// Scaled down by `limit_scale` in (0, 1).
     Limit,
-    /// Replaced by the stop command (0, 0).
+    /// Replaced by the stop: in the sound modes the controlled stop (the
+    /// measured speed ramped toward zero at a rate the end index allows, no
+    /// turn; `Monitor::controlled_stop`), in paper mode and on a fail-safe
+    /// (0, 0).
     Brake,
 }
 
@@ -110,6 +113,9 @@ pub enum Reason {
     CannotStopOnSlope,
     /// A recent intervention is held so that it does not flap.
     ReleaseHold,
+    /// The command passes, with its speed change limited to the
+    /// acceleration that keeps the pitch-over (end) index under the limit.
+    AccelerationLimited,
     /// An input was NaN or infinite.
     NonFinite(Field),
     /// An input was outside its physical or platform range.
@@ -149,6 +155,7 @@ impl Reason {
             Reason::Unrecoverable => "unrecoverable",
             Reason::CannotStopOnSlope => "cannot_stop_on_slope",
             Reason::ReleaseHold => "release_hold",
+            Reason::AccelerationLimited => "acceleration_limited",
             Reason::NonFinite(_) => "non_finite_input",
             Reason::OutOfRange { .. } => "out_of_range_input",
             Reason::StaleState { .. } => "stale_state",
@@ -171,6 +178,7 @@ impl core::fmt::Display for Reason {
             Reason::Unrecoverable => f.write_str("unsafe: no stop is guaranteed to stay under the limit; braking"),
             Reason::CannotStopOnSlope => f.write_str("unsafe: terrain friction cannot guarantee a stop on this slope; braking"),
             Reason::ReleaseHold => f.write_str("holding a recent intervention (release hold)"),
+            Reason::AccelerationLimited => f.write_str("passed with its speed change limited so the vehicle cannot pitch over"),
             Reason::NonFinite(field) => write!(f, "input `{}` is not finite; fail-safe brake", field.as_str()),
             Reason::OutOfRange { field, value, limit } => write!(
                 f,

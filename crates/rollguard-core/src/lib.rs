@@ -4,8 +4,8 @@
 //! skid-steer ground robots from untripped rollovers. Each tick it takes the
 //! autonomy's proposed velocity command, the measured speed, turn rate and
 //! terrain attitude, predicts with a motion model and a rollover index
-//! whether executing the command could tip the robot, and passes, limits or
-//! brakes.
+//! whether executing the command could tip the robot — sideways (a
+//! rollover) or over an axle (a pitch-over) — and passes, limits or brakes.
 //!
 //! No clock, files, threads, allocation or panics: time and state are
 //! passed to [`Monitor::step`], so a simulator, a ROS node and bag replay all
@@ -25,7 +25,11 @@
 //! };
 //! let d = monitor.step(10.0, &state, Twist::new(1.0, 3.6));
 //! assert_eq!((d.class, d.action), (Class::Critical, Action::Brake));
-//! assert_eq!(d.output, Twist::ZERO);
+//! // The brake is a controlled stop: no turn, and the speed ramped down at
+//! // a rate its pitch-over index can take (the Jackal's controller would
+//! // brake a (0, 0) command at 20 m/s²).
+//! assert_eq!(d.output, monitor.controlled_stop(&state));
+//! assert!(d.output.w_radps == 0.0 && d.output.v_mps < 1.0);
 //! println!("peak {:.2} > limit: {}", d.peak_index, d.reason);
 //! ```
 //!
@@ -60,6 +64,6 @@ pub use monitor::{Assessment, MeasuredState, Monitor, SetupError};
 pub use platform::{
     DriveTrain, Geometry, InvalidParam, Kinematics, Limits, MassProperties, Platform,
 };
-pub use rollover::{IndexForm, RolloverIndex, Side};
+pub use rollover::{IndexForm, Loads, RolloverIndex, Side, SideIndices};
 pub use settings::{Mode, Settings};
 pub use terrain::{Attitude, AttitudeError};

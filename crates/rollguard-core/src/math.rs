@@ -97,6 +97,15 @@ impl Interval {
         }
     }
 
+    /// Bounds of `cos(x)` over the interval (`cos x = sin(x + π/2)`).
+    pub fn cos_range(self) -> Self {
+        Self {
+            lo: self.lo + FRAC_PI_2,
+            hi: self.hi + FRAC_PI_2,
+        }
+        .sin_range()
+    }
+
     /// Bounds of `sin(x)` over the interval (exact: `±1` where a crest or a
     /// trough lies inside, else the ends).
     pub fn sin_range(self) -> Self {
@@ -149,6 +158,15 @@ mod tests {
         }
         .sin_range();
         assert_eq!((r.lo, r.hi), (-1.0, 1.0));
+    }
+
+    #[test]
+    fn cos_range_is_one_at_zero_and_minus_one_at_pi() {
+        let r = Interval { lo: -0.5, hi: 0.5 }.cos_range();
+        assert_eq!(r.hi, 1.0);
+        assert!((r.lo - cos(0.5)).abs() < 1e-15);
+        let r = Interval { lo: 3.0, hi: 3.5 }.cos_range();
+        assert_eq!(r.lo, -1.0);
     }
 
     #[test]

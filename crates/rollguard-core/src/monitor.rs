@@ -18,6 +18,11 @@ use crate::terrain::Attitude;
 /// limit is treated as a sensor fault, not a state to reason about.
 pub const MEASURED_RANGE_FACTOR: f64 = 3.0;
 
+/// The speed ramps (shaped commands, the controlled stop) aim this fraction
+/// of ρ_max, so that the motion model's transient over a period and the
+/// heading's drift do not reach the limit the tube then checks.
+pub const END_RAMP_FRACTION: f64 = 0.9;
+
 /// What the platform's sensors say now.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MeasuredState {
@@ -170,7 +175,7 @@ impl<M: MotionModel> Monitor<M> {
                 return self.fail_safe(now_s, Reason::ClockWentBackwards);
             }
         }
-        let scene = self.scene(&state.attitude);
+        let scene = self.scene(state);
         match self.settings.mode {
             Mode::Paper => self.step_paper(now_s, &scene, state, proposed),
             Mode::Brake | Mode::Limit => {
@@ -181,7 +186,7 @@ impl<M: MotionModel> Monitor<M> {
 
     /// Checks `command` from `state` without changing the monitor.
     pub fn assess_command(&self, state: &MeasuredState, command: Twist) -> Assessment {
-        let scene = self.scene(&state.attitude);
+        let scene = self.scene(state);
         let r = self.command_tube(&scene, state.twist, command);
         Assessment {
             ok: r.ok(self.settings.rho_max),
@@ -189,9 +194,88 @@ impl<M: MotionModel> Monitor<M> {
         }
     }
 
-    /// True when braking now keeps the index under the limit.
+    /// True when the controlled stop from `state` keeps the index under the
+    /// limit.
     pub fn is_recoverable(&self, state: &MeasuredState) -> bool {
-        self.assess_command(state, Twist::ZERO).ok
+        let scene = self.scene(state);
+        self.assess_command(state, self.stop_command(&scene, state.twist))
+            .ok
+    }
+
+    /// The controlled stop's command from `state`: the measured speed moved
+    /// toward zero by one period at the stop's deceleration, no turn. What
+    /// the brake outputs (the platform's own deceleration of a (0, 0)
+    /// command is its acceleration limit, 20 m/s² on the Jackal, which
+    /// pitches it over braking downhill).
+    pub fn controlled_stop(&self, state: &MeasuredState) -> Twist {
+        self.stop_command(&self.scene(state), state.twist)
+    }
+
+    /// The controlled stop's deceleration from speed `v_mps`, m/s², when the
+    /// end index cannot take the platform's own braking of (0, 0) at its
+    /// acceleration limit; `None` when it can.
+    fn stop_ramp_rate(&self, scene: &Scene, v_mps: f64) -> Option<f64> {
+        let (dec, acc) = self.end_accel_limits(scene);
+        let end_safe = if v_mps > 0.0 {
+            dec
+        } else if v_mps < 0.0 {
+            acc
+        } else {
+            dec.min(acc)
+        };
+        let l = &self.platform.limits;
+        (end_safe < l.accel_max_mps2).then(|| end_safe.max(0.1 * l.brake_decel_mps2))
+    }
+
+    fn stop_command(&self, scene: &Scene, start: Twist) -> Twist {
+        let Some(rate) = self.stop_ramp_rate(scene, start.v_mps) else {
+            return Twist::ZERO;
+        };
+        let step = rate * self.settings.period_s;
+        let v_max = self.platform.limits.v_max_mps;
+        Twist {
+            v_mps: crate::math::approach(start.v_mps, 0.0, step)
+                .max(-v_max)
+                .min(v_max),
+            w_radps: 0.0,
+        }
+    }
+
+    /// The proposed command with its speed change limited to what one
+    /// period at the end-safe accelerations allows (from the measured
+    /// speed), so the platform is never asked to pitch itself over.
+    fn shaped(&self, scene: &Scene, start: Twist, cmd: Twist) -> Twist {
+        let (dec, acc) = self.end_accel_limits(scene);
+        let a_max = self.platform.limits.accel_max_mps2;
+        let p = self.settings.period_s;
+        // Where the platform's own rate limit is end-safe, leave it to it.
+        let lo = if dec < a_max {
+            start.v_mps - dec.max(0.0) * p
+        } else {
+            f64::NEG_INFINITY
+        };
+        let hi = if acc < a_max {
+            start.v_mps + acc.max(0.0) * p
+        } else {
+            f64::INFINITY
+        };
+        Twist {
+            v_mps: cmd.v_mps.max(lo).min(hi),
+            ..cmd
+        }
+    }
+
+    /// Largest deceleration and acceleration (both ≥ 0 when feasible, m/s²)
+    /// that keep the end indices at `END_RAMP_FRACTION`·ρ_max at the
+    /// current heading, capped by the platform's acceleration limit.
+    fn end_accel_limits(&self, scene: &Scene) -> (f64, f64) {
+        let (lo, hi) = scene.index.end_accel_limits_mps2(
+            END_RAMP_FRACTION * self.settings.rho_max,
+            scene.longitudinal_gravity_mps2(),
+            scene.cos_slope,
+        );
+        let a = self.platform.limits.accel_max_mps2;
+        ((-lo).min(a), hi.min(a))
     }
 
     fn fail_safe(&mut self, now_s: f64, reason: Reason) -> Decision {
@@ -261,10 +345,11 @@ impl<M: MotionModel> Monitor<M> {
         Ok(())
     }
 
-    fn scene(&self, attitude: &Attitude) -> Scene {
+    fn scene(&self, state: &MeasuredState) -> Scene {
+        let attitude: &Attitude = &state.attitude;
         let (sa, ca) = (sin(attitude.slope_rad), cos(attitude.slope_rad));
         let l = &self.platform.limits;
-        Scene {
+        let mut scene = Scene {
             index: self.index,
             cos_slope: ca,
             lateral_gravity_mps2: G_MPS2 * sa,
@@ -277,7 +362,19 @@ impl<M: MotionModel> Monitor<M> {
             ),
             yaw_brake_decel_radps2: l.yaw_brake_decel_radps2,
             rho_max: self.settings.rho_max,
+            brake_decel_max_mps2: l.accel_max_mps2,
+        };
+        // A (0, 0) command brakes at the platform's acceleration limit. Where
+        // the end index cannot take that (moving forward, braking loads the
+        // front; reversing, the rear), the stop is ramped at the end-safe
+        // rate instead, and no slower than a tenth of the guaranteed rate:
+        // where even that is too much the tube reports the end index, the
+        // state is unsafe, and stopping slowly is still the best available.
+        if let Some(rate) = self.stop_ramp_rate(&scene, state.twist.v_mps) {
+            scene.brake_decel_max_mps2 = rate;
+            scene.brake_decel_mps2 = scene.brake_decel_mps2.min(rate);
         }
+        scene
     }
 
     /// Phase 1 executing `cmd` through the model (widened by the error
@@ -291,6 +388,15 @@ impl<M: MotionModel> Monitor<M> {
         let (va, wa) = (cmd.v_mps.abs(), cmd.w_radps.abs());
         let (e_v, e_w) = (eb.speed_mps(va, wa), eb.turn_rate_radps(va, wa));
         let dt = self.model.sample_period_s();
+        // The mean longitudinal acceleration phase 1 needs (module docs of
+        // `reach`): the speed error bound is a tracking offset, not a rate.
+        let v_end = samples.last().map_or(start.v_mps, |s| s.v_mps);
+        let phase1_s = dt * n as f64;
+        let accel = Interval::point(if phase1_s > 0.0 {
+            (v_end - start.v_mps) / phase1_s
+        } else {
+            0.0
+        });
         let mut tube = Tube::start(
             scene,
             Interval::point(start.v_mps),
@@ -300,6 +406,7 @@ impl<M: MotionModel> Monitor<M> {
             tube.advance(
                 Interval::around(s.v_mps, e_v),
                 Interval::around(s.w_radps, e_w),
+                accel,
                 dt,
             );
         }
@@ -321,6 +428,13 @@ impl<M: MotionModel> Monitor<M> {
             eb.speed_mps(l.v_max_mps, l.w_max_radps),
             eb.turn_rate_radps(l.v_max_mps, l.w_max_radps),
         );
+        // The platform only ever receives shaped commands (or the controlled
+        // stop), so its mean acceleration stays within the end-safe limits.
+        let (dec, acc) = self.end_accel_limits(scene);
+        let accel = Interval {
+            lo: -dec.max(0.0),
+            hi: acc.max(0.0),
+        };
         let mut tube = Tube::start(
             scene,
             Interval::point(start.v_mps),
@@ -345,6 +459,7 @@ impl<M: MotionModel> Monitor<M> {
                     lo: w.lo - e_w,
                     hi: w.hi + e_w,
                 },
+                accel,
                 dt,
             );
         }
@@ -357,22 +472,27 @@ impl<M: MotionModel> Monitor<M> {
         prev_now_s: Option<f64>,
         scene: &Scene,
         state: &MeasuredState,
-        cmd: Twist,
+        proposed: Twist,
     ) -> Decision {
         let rho_max = self.settings.rho_max;
         let (index_now, index_now_side) = scene.index_now(state.twist.v_mps, state.twist.w_radps);
+        // The command the platform would get if the check passes it: its
+        // speed change limited to the end-safe acceleration.
+        let cmd = self.shaped(scene, state.twist, proposed);
+        let shaped = cmd != proposed;
+        let stop = self.stop_command(scene, state.twist);
         let cand = self.command_tube(scene, state.twist, cmd);
         let cand_ok = cand.ok(rho_max);
         // Safeable needs the envelope; the candidate check guards against a
         // model that leaves the envelope (then the state is treated as
         // critical). A state is recoverable when some available manoeuvre
-        // leaves a safe stop: the proposed command itself, or braking now;
-        // the brake tube is only needed when the command fails.
+        // leaves a safe stop: the proposed command itself, or the controlled
+        // stop now; the stop's tube is only needed when the command fails.
         let env_ok = cand_ok && self.envelope_tube(scene, state.twist).ok(rho_max);
         let brake = if cand_ok {
             None
         } else {
-            Some(self.command_tube(scene, state.twist, Twist::ZERO))
+            Some(self.command_tube(scene, state.twist, stop))
         };
         let class = match brake {
             None if env_ok => Class::Safeable,
@@ -384,7 +504,7 @@ impl<M: MotionModel> Monitor<M> {
             (Class::Safeable, _) => (1.0, Reason::Safeable, cand),
             (Class::Critical, _) if cand_ok => (1.0, Reason::CommandRecoverable, cand),
             (Class::Critical, Some(b)) if self.settings.mode == Mode::Limit => {
-                let (s, t) = self.largest_safe_scale(scene, state.twist, cmd, b);
+                let (s, t) = self.largest_safe_scale(scene, state.twist, stop, cmd, b);
                 (
                     s,
                     if s > 0.0 {
@@ -405,7 +525,7 @@ impl<M: MotionModel> Monitor<M> {
                 },
                 b,
             ),
-            // Unreachable (Unsafe always has a brake tube); braking is the safe answer.
+            // Unreachable (Unsafe always has a brake tube); stopping is the safe answer.
             (_, None) => (0.0, Reason::Unrecoverable, cand),
         };
         if scale < 1.0 {
@@ -420,8 +540,7 @@ impl<M: MotionModel> Monitor<M> {
                 if scale == 1.0 && held {
                     scale = 0.0;
                     reason = Reason::ReleaseHold;
-                    out_tube =
-                        brake.unwrap_or_else(|| self.command_tube(scene, state.twist, Twist::ZERO));
+                    out_tube = brake.unwrap_or_else(|| self.command_tube(scene, state.twist, stop));
                 }
             }
             Mode::Limit => {
@@ -429,7 +548,7 @@ impl<M: MotionModel> Monitor<M> {
                     let cap =
                         self.memory.last_scale + self.settings.limit_release_per_s * (now_s - prev);
                     if scale > cap {
-                        let t = self.command_tube(scene, state.twist, cmd.scaled(cap));
+                        let t = self.command_tube(scene, state.twist, blend(stop, cmd, cap));
                         if t.ok(rho_max) {
                             scale = cap;
                             reason = Reason::ReleaseHold;
@@ -441,8 +560,15 @@ impl<M: MotionModel> Monitor<M> {
             Mode::Paper => {}
         }
         self.memory.last_scale = scale;
+        if scale >= 1.0 && shaped && reason != Reason::ReleaseHold {
+            reason = Reason::AccelerationLimited;
+        }
         let action = if scale >= 1.0 {
-            Action::Pass
+            if shaped {
+                Action::Limit
+            } else {
+                Action::Pass
+            }
         } else if scale <= 0.0 {
             Action::Brake
         } else {
@@ -451,10 +577,10 @@ impl<M: MotionModel> Monitor<M> {
         Decision {
             class,
             action,
-            output: if action == Action::Brake {
-                Twist::ZERO
+            output: if scale <= 0.0 {
+                stop
             } else {
-                cmd.scaled(scale)
+                blend(stop, cmd, scale)
             },
             limit_scale: scale,
             peak_index: cand.peak,
@@ -469,19 +595,21 @@ impl<M: MotionModel> Monitor<M> {
         }
     }
 
-    /// Bisection for the largest λ whose λ·cmd passes; only verified values
-    /// are returned (λ = 0 is the brake, known to pass in a critical state).
+    /// Bisection for the largest λ whose blend of the controlled stop and
+    /// the command passes; only verified values are returned (λ = 0 is the
+    /// stop, known to pass in a critical state).
     fn largest_safe_scale(
         &self,
         scene: &Scene,
         start: Twist,
+        stop: Twist,
         cmd: Twist,
         brake: TubeResult,
     ) -> (f64, TubeResult) {
         let (mut lo, mut hi, mut best) = (0.0, 1.0, brake);
         for _ in 0..self.settings.limit_search_steps {
             let mid = 0.5 * (lo + hi);
-            let t = self.command_tube(scene, start, cmd.scaled(mid));
+            let t = self.command_tube(scene, start, blend(stop, cmd, mid));
             if t.ok(self.settings.rho_max) {
                 lo = mid;
                 best = t;
@@ -550,6 +678,21 @@ impl<M: MotionModel> Monitor<M> {
         };
         self.memory.paper_last = Some((now_s, d));
         d
+    }
+}
+
+/// `stop + λ·(cmd − stop)`: λ = 1 is the command, λ = 0 the controlled
+/// stop. The stop turns at zero, so the turn rate is λ·ω exactly; the speed
+/// moves from the stop's toward the command's (when the command asks for
+/// less speed than the stop's ramp, the ramp's is kept: slower would brake
+/// harder than the end index allows).
+fn blend(stop: Twist, cmd: Twist, lambda: f64) -> Twist {
+    if lambda >= 1.0 {
+        return cmd;
+    }
+    Twist {
+        v_mps: stop.v_mps + lambda * (cmd.v_mps - stop.v_mps),
+        w_radps: lambda * cmd.w_radps,
     }
 }
 

@@ -190,6 +190,16 @@ impl Platform {
         self.half_tip_width_m() - self.mass.cg_lateral_offset_m
     }
 
+    /// Longitudinal distance from the CG to the front (or rear) tip line, m:
+    /// half the wheelbase. The tip lines run through the front and rear
+    /// wheels' contact points, and the platform files give no longitudinal
+    /// CG offset, so the CG is taken to sit midway (Clearpath's URDFs put
+    /// the Husky's and Jackal's chassis inertial origins within a few
+    /// millimetres of the base link in x).
+    pub fn cg_to_end_tip_m(&self) -> f64 {
+        0.5 * self.geometry.wheelbase_m
+    }
+
     /// Checks every parameter; the first violation is returned.
     pub fn validate(&self) -> Result<(), InvalidParam> {
         let g = &self.geometry;

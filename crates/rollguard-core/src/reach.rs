@@ -11,9 +11,17 @@
 //! corner of v·ω plus g·sin α times the extreme of sin δ over the heading
 //! interval. After the stop the static condition is checked over the final
 //! heading interval.
+//!
+//! The end (pitch-over) indices need the longitudinal acceleration: each
+//! segment carries an interval of a_x. In phase 1 it is the mean
+//! acceleration the model needs to reach its end-of-phase speed (the
+//! quasi-static index reads loads sustained over a period, not the
+//! millisecond ramps of the platform's controller at its acceleration
+//! limit); in phase 2 it is the braking rate itself, which the monitor
+//! commands as a ramp (the controlled stop), so it is known.
 
 use crate::math::{Interval, G_MPS2};
-use crate::rollover::{RolloverIndex, Side};
+use crate::rollover::{Loads, RolloverIndex, Side};
 
 /// Segments of the braking phase.
 const BRAKE_SEGMENTS: usize = 12;
@@ -27,8 +35,14 @@ pub(crate) struct Scene {
     pub lateral_gravity_mps2: f64,
     /// Heading relative to the fall line now, rad.
     pub heading_rad: f64,
-    /// Guaranteed deceleration on this slope, m/s² (≤ 0: no stop guaranteed).
+    /// Slowest deceleration of the stop on this slope, m/s² (≤ 0: no stop
+    /// guaranteed): the guaranteed rate, lowered where the monitor ramps
+    /// the stop more gently for the end index.
     pub brake_decel_mps2: f64,
+    /// Fastest deceleration of the stop, m/s²: the platform's acceleration
+    /// limit for a (0, 0) command, the ramp's rate for a controlled stop.
+    /// Only the end indices read it.
+    pub brake_decel_max_mps2: f64,
     /// Guaranteed yaw deceleration, rad/s².
     pub yaw_brake_decel_radps2: f64,
     /// Limit on the index.
@@ -38,8 +52,17 @@ pub(crate) struct Scene {
 impl Scene {
     /// The index of one exact state (t = 0).
     pub fn index_now(&self, v_mps: f64, w_radps: f64) -> (f64, Side) {
-        let lat = self.lateral_gravity_mps2 * crate::math::sin(self.heading_rad);
-        self.index.at(v_mps, w_radps, lat, self.cos_slope).peak()
+        let g = self.lateral_gravity_mps2;
+        let lat = g * crate::math::sin(self.heading_rad);
+        let lon = g * crate::math::cos(self.heading_rad);
+        self.index
+            .at(v_mps, w_radps, lat, lon, self.cos_slope)
+            .peak()
+    }
+
+    /// The downhill pull along the body now, g·sin α·cos δ, m/s².
+    pub fn longitudinal_gravity_mps2(&self) -> f64 {
+        self.lateral_gravity_mps2 * crate::math::cos(self.heading_rad)
     }
 }
 
@@ -88,18 +111,24 @@ impl<'a> Tube<'a> {
                 stoppable: true,
             },
         };
-        tube.evaluate(v, w, tube.heading, 0.0);
+        tube.evaluate(v, w, Interval::point(0.0), tube.heading, 0.0);
         tube
     }
 
-    fn evaluate(&mut self, v: Interval, w: Interval, heading: Interval, t_s: f64) {
+    fn evaluate(&mut self, v: Interval, w: Interval, accel: Interval, heading: Interval, t_s: f64) {
         let vw = v.product(w);
         let s = heading.sin_range();
+        let c = heading.cos_range();
         let g = self.scene.lateral_gravity_mps2;
-        let idx =
-            self.scene
-                .index
-                .from_loads(vw.hi + g * s.hi, -vw.lo - g * s.lo, self.scene.cos_slope);
+        let idx = self.scene.index.of_loads(
+            Loads {
+                right: vw.hi + g * s.hi,
+                left: -vw.lo - g * s.lo,
+                front: -accel.lo + g * c.hi,
+                rear: accel.hi - g * c.lo,
+            },
+            self.scene.cos_slope,
+        );
         let (peak, side) = idx.peak();
         if peak > self.result.peak {
             self.result.peak = peak;
@@ -110,14 +139,15 @@ impl<'a> Tube<'a> {
         }
     }
 
-    /// Advances `dt_s` to the box (v, ω).
-    pub fn advance(&mut self, v: Interval, w: Interval, dt_s: f64) {
+    /// Advances `dt_s` to the box (v, ω) with the longitudinal
+    /// acceleration in `accel` (m/s²) over the segment.
+    pub fn advance(&mut self, v: Interval, w: Interval, accel: Interval, dt_s: f64) {
         let v_seg = self.v.hull(v);
         let w_seg = self.w.hull(w);
         let next_heading = self.heading.integrate(w_seg, dt_s);
         let seg_heading = self.heading.hull(next_heading);
         let t0 = self.t_s;
-        self.evaluate(v_seg, w_seg, seg_heading, t0);
+        self.evaluate(v_seg, w_seg, accel, seg_heading, t0);
         self.t_s += dt_s;
         self.heading = next_heading;
         self.v = v;
@@ -139,13 +169,23 @@ impl<'a> Tube<'a> {
             let (v0, w0) = (self.v, self.w);
             for k in 1..=BRAKE_SEGMENTS {
                 let t = dt * k as f64;
-                self.advance(shrink(v0, a * t), shrink(w0, alpha * t), dt);
+                let accel = braking_accel(self.v, self.scene.brake_decel_max_mps2.max(a));
+                self.advance(shrink(v0, a * t), shrink(w0, alpha * t), accel, dt);
             }
         }
         let zero = Interval::point(0.0);
         let (h, t) = (self.heading, self.t_s);
-        self.evaluate(zero, zero, h, t);
+        self.evaluate(zero, zero, zero, h, t);
         self.result
+    }
+}
+
+/// The longitudinal acceleration while braking at `decel` from speeds in
+/// `v`: opposing the motion, zero once stopped.
+fn braking_accel(v: Interval, decel: f64) -> Interval {
+    Interval {
+        lo: if v.hi > 0.0 { -decel } else { 0.0 },
+        hi: if v.lo < 0.0 { decel } else { 0.0 },
     }
 }
 
@@ -190,6 +230,7 @@ mod tests {
             lateral_gravity_mps2: G_MPS2 * libm::sin(a),
             heading_rad: heading_deg.to_radians(),
             brake_decel_mps2: brake_decel_on_slope(1.5, 1.0, libm::sin(a), libm::cos(a)),
+            brake_decel_max_mps2: 1.5,
             yaw_brake_decel_radps2: 3.0,
             rho_max: 0.8,
         }
@@ -222,6 +263,24 @@ mod tests {
         let s = scene(46.0, 0.0); // tan 46° > μ = 1
         let r = Tube::start(&s, Interval::point(0.0), Interval::point(0.0)).brake_and_finish();
         assert!(!r.stoppable && !r.ok(0.8));
+    }
+
+    #[test]
+    fn braking_downhill_loads_the_front_and_reversing_the_rear() {
+        // Husky facing straight downhill on 30°, 1 m/s, braking at the
+        // scene's 1.5 m/s² (μ = 1 caps nothing: 9.80665·(0.866 − 0.5) > 1.5).
+        // Front load 1.5 + 9.80665·0.5 = 6.40333; ρ_front = 0.1888·6.40333
+        // / (0.256·9.80665·0.866025) = 0.55605.
+        let s = scene(30.0, 0.0);
+        let r = Tube::start(&s, Interval::point(1.0), Interval::point(0.0)).brake_and_finish();
+        assert_eq!(r.side, Side::Front);
+        assert!((r.peak - 0.55605).abs() < 1e-4, "{}", r.peak);
+        // Backing uphill (v < 0, still facing downhill): braking pushes the
+        // load rearward against the pull; the worst is then the static front
+        // load after the stop, 0.1888·4.90333/(0.256·8.49279) = 0.42580.
+        let r = Tube::start(&s, Interval::point(-1.0), Interval::point(0.0)).brake_and_finish();
+        assert_eq!(r.side, Side::Front);
+        assert!((r.peak - 0.42580).abs() < 1e-4, "{}", r.peak);
     }
 
     #[test]

@@ -12,6 +12,14 @@
 //!   g·cos α. Kept to reproduce the paper; it under-reads on slopes (with it
 //!   the Husky could never tip statically, since T/2h > 1).
 //!
+//! The per-side form also covers the two ends (a pitch-over): ρ_front =
+//! h·a_front / (d_end·g·cos α) with d_end = wheelbase/2 and the load toward
+//! the front a_front = g·sin α·cos δ − a_x (the downhill pull along the
+//! body plus the deceleration); ρ_rear likewise with a_rear = −a_front. A
+//! short-wheelbase robot (the Jackal: h/d_end = 0.97) pitches over braking
+//! downhill or accelerating uphill long before it rolls sideways. The
+//! paper's form has no end terms.
+//!
 //! Sign: `a_right` is the lateral load (per unit mass) pushing the vehicle
 //! toward its right: a_R = v·ω + g·sin α·sin δ. Turning left (ω > 0) while
 //! driving forward loads the right wheels.
@@ -27,6 +35,10 @@ pub enum Side {
     Left,
     /// Tipping toward the vehicle's right (left wheels lift).
     Right,
+    /// Pitching over the front axle (rear wheels lift).
+    Front,
+    /// Pitching over the rear axle (front wheels lift).
+    Rear,
 }
 
 impl Side {
@@ -35,6 +47,8 @@ impl Side {
         match self {
             Side::Left => "left",
             Side::Right => "right",
+            Side::Front => "front",
+            Side::Rear => "rear",
         }
     }
 }
@@ -50,23 +64,47 @@ pub enum IndexForm {
     PaperEq7,
 }
 
-/// The index toward each side.
+/// Largest loads per unit mass toward each tip line, m/s².
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Loads {
+    /// Toward the right: max a_R.
+    pub right: f64,
+    /// Toward the left: max(−a_R).
+    pub left: f64,
+    /// Toward the front: max(−a_x + g·sin α·cos δ).
+    pub front: f64,
+    /// Toward the rear: max(a_x − g·sin α·cos δ).
+    pub rear: f64,
+}
+
+/// The index toward each side and each end.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SideIndices {
     /// Index toward the right (left wheels lift at 1).
     pub right: f64,
     /// Index toward the left (right wheels lift at 1).
     pub left: f64,
+    /// Index over the front axle (rear wheels lift at 1); 0 in the paper's form.
+    pub front: f64,
+    /// Index over the rear axle (front wheels lift at 1); 0 in the paper's form.
+    pub rear: f64,
 }
 
 impl SideIndices {
-    /// The larger of the two, with its side.
+    /// The largest of the four, with its side (ties go to the sides, then
+    /// right before left, front before rear).
     pub fn peak(&self) -> (f64, Side) {
-        if self.right >= self.left {
+        let mut best = if self.right >= self.left {
             (self.right, Side::Right)
         } else {
             (self.left, Side::Left)
+        };
+        for (x, side) in [(self.front, Side::Front), (self.rear, Side::Rear)] {
+            if x > best.0 {
+                best = (x, side);
+            }
         }
+        best
     }
 }
 
@@ -78,6 +116,8 @@ pub struct RolloverIndex {
     gain_right: f64,
     /// h / d_L (per-side) or 2h/T (paper).
     gain_left: f64,
+    /// h / d_end (per-side) or 0 (paper: no pitch term).
+    gain_end: f64,
 }
 
 impl RolloverIndex {
@@ -89,6 +129,7 @@ impl RolloverIndex {
                 form,
                 gain_right: h / platform.cg_to_right_tip_m(),
                 gain_left: h / platform.cg_to_left_tip_m(),
+                gain_end: h / platform.cg_to_end_tip_m(),
             },
             IndexForm::PaperEq7 => {
                 let k = 2.0 * h / platform.geometry.track_m;
@@ -96,6 +137,7 @@ impl RolloverIndex {
                     form,
                     gain_right: k,
                     gain_left: k,
+                    gain_end: 0.0,
                 }
             }
         }
@@ -114,36 +156,75 @@ impl RolloverIndex {
         }
     }
 
-    /// Indices for the largest loads toward each side, m/s²:
-    /// `a_right_max` = max a_R, `a_left_max` = max(−a_R).
-    pub fn from_loads(&self, a_right_max: f64, a_left_max: f64, cos_slope: f64) -> SideIndices {
+    /// h over the distance to the end tip lines (0 in the paper's form).
+    pub fn end_gain(&self) -> f64 {
+        self.gain_end
+    }
+
+    /// The largest longitudinal acceleration a_x, m/s², in each direction
+    /// that keeps both end indices at or below `rho_max` with the downhill
+    /// pull `g·sin α·cos δ` along the body: `(most negative, most
+    /// positive)`. Either may have the wrong sign when the slope alone
+    /// exceeds the limit. Unbounded in the paper's form.
+    pub fn end_accel_limits_mps2(
+        &self,
+        rho_max: f64,
+        longitudinal_gravity_mps2: f64,
+        cos_slope: f64,
+    ) -> (f64, f64) {
+        if self.gain_end <= 0.0 {
+            return (f64::NEG_INFINITY, f64::INFINITY);
+        }
+        let room = rho_max * self.normal_accel_mps2(cos_slope) / self.gain_end;
+        (
+            -(room - longitudinal_gravity_mps2),
+            room + longitudinal_gravity_mps2,
+        )
+    }
+
+    /// Indices for the largest loads toward each tip line, m/s².
+    pub fn of_loads(&self, loads: Loads, cos_slope: f64) -> SideIndices {
         let n = self.normal_accel_mps2(cos_slope);
         SideIndices {
-            right: self.gain_right * a_right_max / n,
-            left: self.gain_left * a_left_max / n,
+            right: self.gain_right * loads.right / n,
+            left: self.gain_left * loads.left / n,
+            front: self.gain_end * loads.front / n,
+            rear: self.gain_end * loads.rear / n,
         }
     }
 
-    /// Indices for one exact state: speed v, turn rate ω, lateral gravity
-    /// component toward the right g·sin α·sin δ.
+    /// Indices for one exact state: speed v, turn rate ω, no longitudinal
+    /// acceleration, lateral gravity component toward the right g·sin α·sin δ
+    /// and longitudinal toward the front g·sin α·cos δ.
     pub fn at(
         &self,
         v_mps: f64,
         w_radps: f64,
         lateral_gravity_right_mps2: f64,
+        longitudinal_gravity_front_mps2: f64,
         cos_slope: f64,
     ) -> SideIndices {
         let a_r = v_mps * w_radps + lateral_gravity_right_mps2;
-        self.from_loads(a_r, -a_r, cos_slope)
+        let a_f = longitudinal_gravity_front_mps2;
+        self.of_loads(
+            Loads {
+                right: a_r,
+                left: -a_r,
+                front: a_f,
+                rear: -a_f,
+            },
+            cos_slope,
+        )
     }
 }
 
-/// Static side-slope angle at which the vehicle tips toward `side`, rad
-/// (per-side form: atan(d_side / h)).
+/// Static slope angle at which the vehicle tips toward `side` (a side
+/// facing downhill, or an end), rad (per-side form: atan(d_side / h)).
 pub fn static_tip_angle_rad(platform: &Platform, side: Side) -> f64 {
     let d = match side {
         Side::Right => platform.cg_to_right_tip_m(),
         Side::Left => platform.cg_to_left_tip_m(),
+        Side::Front | Side::Rear => platform.cg_to_end_tip_m(),
     };
     libm::atan2(d, platform.mass.cg_height_m)
 }
@@ -174,7 +255,7 @@ mod tests {
         let p = husky();
         let idx = RolloverIndex::new(&p, IndexForm::PerSide);
         let a = static_tip_angle_rad(&p, Side::Right);
-        let s = idx.at(0.0, 0.0, G_MPS2 * libm::sin(a), libm::cos(a));
+        let s = idx.at(0.0, 0.0, G_MPS2 * libm::sin(a), 0.0, libm::cos(a));
         assert!((s.right - 1.0).abs() < 1e-12);
     }
 
@@ -187,19 +268,58 @@ mod tests {
         let a_r = 2.0 + G_MPS2 * s40;
         assert!((a_r - 8.303593).abs() < 1e-6);
         // Per-side: 0.1888·8.3036 / (0.27355·9.80665·0.766044) = 0.76288.
-        let per_side = RolloverIndex::new(&p, IndexForm::PerSide).at(1.0, 2.0, G_MPS2 * s40, c40);
+        let per_side =
+            RolloverIndex::new(&p, IndexForm::PerSide).at(1.0, 2.0, G_MPS2 * s40, 0.0, c40);
         assert!(
             (per_side.right - 0.76288).abs() < 1e-4,
             "{}",
             per_side.right
         );
         // Paper Eq. 7: (2·0.1888/0.5708)·8.3036/9.80665 = 0.66153·0.84673 = 0.56013.
-        let paper = RolloverIndex::new(&p, IndexForm::PaperEq7).at(1.0, 2.0, G_MPS2 * s40, c40);
+        let paper =
+            RolloverIndex::new(&p, IndexForm::PaperEq7).at(1.0, 2.0, G_MPS2 * s40, 0.0, c40);
         assert!((paper.right - 0.56013).abs() < 1e-4, "{}", paper.right);
         assert!((paper.left + 0.56013).abs() < 1e-4);
         // Mirror: downhill on the left, turning right — the left-side index
         // uses d_L = 0.41155: 0.1888·8.3036/(0.41155·9.80665·0.766044) = 0.50707.
-        let mirrored = RolloverIndex::new(&p, IndexForm::PerSide).at(1.0, -2.0, -G_MPS2 * s40, c40);
+        let mirrored =
+            RolloverIndex::new(&p, IndexForm::PerSide).at(1.0, -2.0, -G_MPS2 * s40, 0.0, c40);
         assert!((mirrored.left - 0.50707).abs() < 1e-4, "{}", mirrored.left);
+    }
+
+    #[test]
+    fn jackal_pitches_over_before_it_rolls() {
+        // Jackal: h = 0.1271 m, wheelbase/2 = 0.131 m: atan(0.131/0.1271)
+        // = 45.87° over an end; sideways atan(0.205795/0.1271) = 58.30°
+        // toward the left (d_L = T_tip/2 − e = 0.207795 − 0.002).
+        let p = crate::presets::jackal();
+        let end = static_tip_angle_rad(&p, Side::Front).to_degrees();
+        assert!((end - 45.866).abs() < 0.001, "{end}");
+        let side = static_tip_angle_rad(&p, Side::Left).to_degrees();
+        assert!((side - 58.30).abs() < 0.01, "{side}");
+        // Facing straight downhill on 30° and braking at 2 m/s²:
+        // a_front = 2 + 9.80665·0.5 = 6.903325; ρ_front = 0.1271·6.903325
+        // / (0.131·9.80665·0.866025) = 0.78864.
+        let idx = RolloverIndex::new(&p, IndexForm::PerSide);
+        let (s30, c30) = (0.5, libm::cos(30f64.to_radians()));
+        let front = idx
+            .of_loads(
+                Loads {
+                    right: 0.0,
+                    left: 0.0,
+                    front: 2.0 + G_MPS2 * s30,
+                    rear: -(2.0 + G_MPS2 * s30),
+                },
+                c30,
+            )
+            .peak();
+        assert_eq!(front.1, Side::Front);
+        assert!((front.0 - 0.78864).abs() < 1e-4, "{}", front.0);
+        // The braking that reaches ρ_max = 0.8 there: 0.8·9.80665·0.866025
+        // ·0.131/0.1271 − 4.903325 = 2.09940 m/s²; accelerating, 7.00272
+        // + 4.903325 (the pull helps hold the front down).
+        let (dec, acc) = idx.end_accel_limits_mps2(0.8, G_MPS2 * s30, c30);
+        assert!((dec + 2.09940).abs() < 1e-4, "{dec}");
+        assert!((acc - (7.00272 + 4.903325)).abs() < 1e-4, "{acc}");
     }
 }

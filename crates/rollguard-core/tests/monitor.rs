@@ -103,9 +103,11 @@ fn measured_tilt_beyond_vertical_is_out_of_range() {
 
 #[test]
 fn slope_steeper_than_friction_allows_is_unsafe() {
-    // tan 46° > μ = 1: braking cannot be guaranteed to stop.
+    // tan 46° > μ = 1: braking cannot be guaranteed to stop. (Across the
+    // slope: facing downhill 46° is also past the Jackal's 45.9° pitch-over
+    // angle.)
     let mut m = jackal(Mode::Brake);
-    let d = m.step(0.0, &state(46.0, 0.0, 0.3, 0.0, 0.0), Twist::new(0.3, 0.0));
+    let d = m.step(0.0, &state(46.0, 90.0, 0.3, 0.0, 0.0), Twist::new(0.3, 0.0));
     assert_eq!(
         (d.class, d.action, d.reason),
         (Class::Unsafe, Action::Brake, Reason::CannotStopOnSlope)
@@ -119,11 +121,59 @@ fn slope_steeper_than_friction_allows_is_unsafe() {
         },
     )
     .unwrap();
+    let d = m.step(0.0, &state(46.0, 90.0, 0.3, 0.0, 0.0), Twist::new(0.3, 0.0));
+    assert_eq!(d.action, Action::Pass, "{d:?}");
+}
+
+#[test]
+fn facing_downhill_past_the_pitch_over_angle_is_unsafe_on_any_grip() {
+    // The Jackal pitches over its front axle at atan(0.131/0.1271) = 45.9°.
+    let mut m = Monitor::new(
+        presets::jackal(),
+        Settings {
+            terrain_friction: 1.5,
+            ..Settings::default()
+        },
+    )
+    .unwrap();
+    let d = m.step(0.0, &state(46.0, 0.0, 0.0, 0.0, 0.0), Twist::ZERO);
     assert_eq!(
-        m.step(0.0, &state(46.0, 0.0, 0.3, 0.0, 0.0), Twist::new(0.3, 0.0))
-            .action,
-        Action::Pass
+        (d.class, d.peak_side),
+        (Class::Unsafe, rollguard_core::Side::Front)
     );
+}
+
+#[test]
+fn speed_steps_are_limited_to_the_end_safe_acceleration() {
+    // Jackal on flat ground, at rest, asked for 2 m/s at once. Its own
+    // controller would accelerate at 20 m/s²: ρ_rear = 0.1271·20/(0.131
+    // ·9.80665) = 1.98, a wheelie. The ramp aims at 0.9·ρ_max = 0.72:
+    // 0.72·9.80665·0.131/0.1271 = 7.2774 m/s², 0.145548 m/s per 20-ms period.
+    let mut m = jackal(Mode::Brake);
+    let d = m.step(0.0, &state(0.0, 0.0, 0.0, 0.0, 0.0), Twist::new(2.0, 0.0));
+    assert_eq!(
+        (d.action, d.reason),
+        (Action::Limit, Reason::AccelerationLimited)
+    );
+    assert!((d.output.v_mps - 0.145548).abs() < 1e-5, "{:?}", d.output);
+    // Facing downhill on 30° and braking from 1 m/s the stop ramps at
+    // 0.72·9.80665·0.866025·0.131/0.1271 − 9.80665·0.5 = 1.39912 m/s², not
+    // the platform's 20 (nor its 3.0 guaranteed brake): 1 − 0.0279824 m/s
+    // after one period.
+    let mut m = Monitor::new(
+        presets::jackal(),
+        Settings {
+            terrain_friction: 1.5,
+            ..Settings::default()
+        },
+    )
+    .unwrap();
+    let s = state(30.0, 0.0, 1.0, 0.0, 0.0);
+    let stop = m.controlled_stop(&s);
+    assert!((stop.v_mps - (1.0 - 0.0279824)).abs() < 1e-6, "{stop:?}");
+    assert_eq!(stop.w_radps, 0.0);
+    let d = m.step(0.0, &s, Twist::ZERO);
+    assert_eq!(d.output.v_mps, stop.v_mps);
 }
 
 #[test]
@@ -139,19 +189,20 @@ fn brake_release_is_held_so_interventions_do_not_flap() {
     let calm = state(0.0, 0.0, 0.0, 0.0, 0.1);
     let d = m.step(0.1, &calm, Twist::new(0.2, 0.0));
     assert_eq!((d.action, d.reason), (Action::Brake, Reason::ReleaseHold));
-    // ... and released once it has passed for the hold time.
+    // ... and released once it has passed for the hold time (0.1 m/s is
+    // within one period's end-safe speed step).
     let later = MeasuredState {
         stamp_s: 0.31,
         ..calm
     };
     assert_eq!(
-        m.step(0.31, &later, Twist::new(0.2, 0.0)).action,
+        m.step(0.31, &later, Twist::new(0.1, 0.0)).action,
         Action::Pass
     );
 }
 
 #[test]
-fn limit_scales_both_components_and_releases_at_the_configured_rate() {
+fn limit_blends_the_stop_and_the_command_and_releases_at_the_configured_rate() {
     let mut m = jackal(Mode::Limit);
     let (s, cmd) = risky(0.0);
     let d = m.step(0.0, &s, cmd);
@@ -161,10 +212,12 @@ fn limit_scales_both_components_and_releases_at_the_configured_rate() {
         "{}",
         d.limit_scale
     );
-    assert!(
-        (d.output.w_radps / d.output.v_mps - 3.6).abs() < 1e-9,
-        "curvature kept"
-    );
+    // λ of the way from the controlled stop (no turn, the speed ramped
+    // down) to the command.
+    let stop = m.controlled_stop(&s);
+    assert!((d.output.w_radps - d.limit_scale * 3.6).abs() < 1e-12);
+    let v = stop.v_mps + d.limit_scale * (1.0 - stop.v_mps);
+    assert!((d.output.v_mps - v).abs() < 1e-12, "{:?} vs {v}", d.output);
     // On flat ground the full command is safe, but λ may only rise 2/s.
     let lam0 = d.limit_scale;
     let flat = state(0.0, 0.0, 0.0, 0.0, 0.0);

@@ -3,7 +3,8 @@
 use proptest::prelude::*;
 use rollguard_core::ModelKind;
 use rollguard_core::{
-    presets, Action, Attitude, MeasuredState, Mode, Monitor, Platform, Settings, Twist,
+    presets, Action, Attitude, MeasuredState, Mode, Monitor, Platform, Reason, Settings, Side,
+    Twist,
 };
 
 fn platform(jackal: bool) -> Platform {
@@ -136,7 +137,11 @@ proptest! {
         prop_assert!(close(a.index_now, b.index_now));
         prop_assert_eq!((a.class, a.action), (b.class, b.action));
         if a.peak_index > 1e-6 {
-            prop_assert_ne!(a.peak_side, b.peak_side);
+            if matches!(a.peak_side, Side::Left | Side::Right) {
+                prop_assert_ne!(a.peak_side, b.peak_side);
+            } else {
+                prop_assert_eq!(a.peak_side, b.peak_side, "an end is its own mirror image");
+            }
         }
         prop_assert!(close(a.output.v_mps, b.output.v_mps) && close(a.output.w_radps, -b.output.w_radps));
     }
@@ -158,16 +163,21 @@ proptest! {
         }
     }
 
-    /// `limit` never raises |v| or |ω|, never flips a sign, and never outputs
-    /// a command that `brake` mode's check would reject.
+    /// `limit` never asks for a speed outside the span from the controlled
+    /// stop to the command, never raises |ω| or flips its sign, and never
+    /// outputs a command that `brake` mode's check would reject.
     #[test]
-    fn limit_only_shrinks_and_only_outputs_what_brake_accepts((jackal, slope, heading, mv, mw, cv, cw) in case()) {
+    fn limit_stays_between_the_stop_and_the_command_and_only_outputs_what_brake_accepts((jackal, slope, heading, mv, mw, cv, cw) in case()) {
         let (p, state, cmd) = build(jackal, slope, heading, mv, mw, cv, cw);
         let mut lim = monitor(p, Mode::Limit);
         let d = lim.step(0.0, &state, cmd);
-        prop_assert!(d.output.v_mps.abs() <= cmd.v_mps.abs() + 1e-12);
+        let stop = lim.controlled_stop(&state);
+        let shaped_lo = stop.v_mps.min(cmd.v_mps).min(state.twist.v_mps);
+        let shaped_hi = stop.v_mps.max(cmd.v_mps).max(state.twist.v_mps);
+        prop_assert!(d.output.v_mps >= shaped_lo - 1e-12 && d.output.v_mps <= shaped_hi + 1e-12,
+            "{:?} outside [{shaped_lo}, {shaped_hi}]", d.output);
         prop_assert!(d.output.w_radps.abs() <= cmd.w_radps.abs() + 1e-12);
-        prop_assert!(d.output.v_mps * cmd.v_mps >= 0.0 && d.output.w_radps * cmd.w_radps >= 0.0);
+        prop_assert!(d.output.w_radps * cmd.w_radps >= 0.0);
         let brake = monitor(p, Mode::Brake);
         if brake.is_recoverable(&state) {
             prop_assert!(brake.assess_command(&state, d.output).ok);
@@ -179,12 +189,24 @@ proptest! {
         }
     }
 
-    /// Flat ground at the platform's own limits never intervenes.
+    /// Flat ground at the platform's own limits never brakes and never
+    /// touches the turn rate: the only change is the Jackal's speed step,
+    /// held to 7.277 m/s² (0.9·ρ_max on the rear index; 0.1455 m/s per 20-ms
+    /// period; its controller's 20 m/s² would lift the front wheels). The Husky's 3 m/s²
+    /// is end-safe, so its commands pass unchanged.
     #[test]
-    fn flat_ground_within_limits_never_intervenes((jackal, _s, heading, mv, mw, cv, cw) in case(), limit in any::<bool>()) {
+    fn flat_ground_within_limits_only_limits_the_jackals_speed_steps((jackal, _s, heading, mv, mw, cv, cw) in case(), limit in any::<bool>()) {
         let (p, state, cmd) = build(jackal, 0.0, heading, mv, mw, cv, cw);
         let d = monitor(p, if limit { Mode::Limit } else { Mode::Brake }).step(0.0, &state, cmd);
-        prop_assert_eq!(d.action, Action::Pass, "{:?}", d);
+        let step = 0.9 * 0.8 * 9.80665 * 0.131 / 0.1271 * 0.02;
+        let dv = cmd.v_mps - state.twist.v_mps;
+        if !jackal || dv.abs() <= step {
+            prop_assert_eq!(d.action, Action::Pass, "{:?}", d);
+        } else {
+            prop_assert_eq!((d.action, d.reason), (Action::Limit, Reason::AccelerationLimited), "{:?}", d);
+            prop_assert!(close(d.output.v_mps, state.twist.v_mps + step * dv.signum()), "{:?}", d);
+        }
+        prop_assert_eq!(d.output.w_radps, cmd.w_radps);
     }
 
     /// No input, however wild, panics; non-finite inputs brake.

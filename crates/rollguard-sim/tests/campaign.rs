@@ -68,12 +68,12 @@ fn bad_scenario_values_name_the_key() {
 
 /// Scored like nav2's bag tests: count rollovers per mode on the same
 /// (paired) trials. The physics must produce unmonitored rollovers, or the
-/// campaign measures nothing, and the monitor must not make things worse.
-/// It does NOT yet hold the monitored count at zero: in rapier at mu = 3 the
-/// rollovers are friction trips the rollover index does not predict (README,
-/// "Campaigns"); that assertion belongs here once the check covers them.
+/// campaign measures nothing; the default (brake) mode must roll none.
+/// Limit mode is held only to "no worse than unmonitored": it still rolls
+/// now and then at (1 m/s, 2 rad/s), where the simulated chassis carries
+/// ~30 % more lateral load than the index models (README, "Campaigns").
 #[test]
-fn small_campaign_unmonitored_rolls_and_the_monitor_rolls_no_more() {
+fn small_campaign_unmonitored_rolls_and_brake_mode_never_does() {
     let s = small_paper(6);
     let modes = [
         MonitorChoice::Off,
@@ -100,10 +100,7 @@ fn small_campaign_unmonitored_rolls_and_the_monitor_rolls_no_more() {
         sum[1].intervention_fraction > 0.0,
         "the monitor never intervened"
     );
-    assert!(
-        sum[1].rollovers <= sum[0].rollovers,
-        "brake mode rolled more often than no monitor"
-    );
+    assert_eq!(sum[1].rollovers, 0, "brake mode let the vehicle roll");
     assert!(
         sum[2].rollovers <= sum[0].rollovers,
         "limit mode rolled more often than no monitor"

@@ -72,7 +72,12 @@ fn risky_turn_is_braked_limited_or_passed_by_mode() {
         (b["class"].as_str(), b["action"].as_str()),
         (Some("critical"), Some("brake"))
     );
-    assert_eq!(b["output"]["v"], 0.0);
+    // The controlled stop: no turn, the speed ramped down one 20-ms period
+    // at 0.72·9.80665·cos 40°·0.131/0.1271 = 5.5748 m/s² (its pitch-over
+    // index; the Jackal's own controller would brake at 20 m/s²).
+    assert_eq!(b["output"]["w"], 0.0);
+    let v = b["output"]["v"].as_f64().unwrap();
+    assert!((v - (1.0 - 0.02 * 5.5748)).abs() < 1e-5, "{b}");
     let mut args = RISKY_JACKAL.to_vec();
     args.extend_from_slice(&["--mode", "limit"]);
     let l = assess_json(&args);
