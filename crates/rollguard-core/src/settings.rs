@@ -8,12 +8,13 @@ use crate::rollover::IndexForm;
 /// How the monitor intervenes.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Mode {
-    /// Stop command (0, 0) while the proposed command is not safe (the
-    /// paper's intervention, non-locking, with the sound check). Default.
+    /// The controlled stop while the proposed command is not safe (the
+    /// paper's intervention, non-locking, with the sound check; no turn,
+    /// speed ramped at the end-safe rate). Default.
     #[default]
     Brake,
-    /// The largest λ ∈ [0, 1] for which λ·command passes (the paper's
-    /// future work). λ = 0 is the brake.
+    /// The largest λ ∈ [0, 1] for which stop + λ·(command − stop) passes
+    /// (the paper's future work). λ = 0 is the controlled stop.
     Limit,
     /// The published check, literally (Eq. 7–11, 1 s period). Unsound
     /// (DESIGN.md §2.5): kept so campaigns can show what it does.

@@ -6,7 +6,7 @@
 use std::path::Path;
 
 use rollguard_config::{load_platform, RawMonitor};
-use rollguard_core::{Platform, Settings, Twist};
+use rollguard_core::{IndexForm, Platform, RolloverIndex, Settings, Twist};
 use serde::Deserialize;
 
 use crate::autonomy::{random_program, Program};
@@ -105,6 +105,30 @@ pub struct RawPhysics {
 pub struct RawTerrain {
     pub slope_deg: [f64; 2],
     pub friction: [f64; 2],
+    /// Redraw a start heading (up to `MAX_START_DRAWS` times) while the
+    /// vehicle at rest there would have a static index above this.
+    #[serde(default)]
+    pub start_static_index_max: Option<f64>,
+}
+
+/// Draws of a start heading before `terrain.start_static_index_max` gives up
+/// (and keeps the last draw).
+pub const MAX_START_DRAWS: usize = 100;
+
+/// The vehicle's static index at rest on a plane of `slope_rad` facing
+/// `heading_rad` from the fall line: the worst of both sides and both ends.
+pub fn static_index_at_rest(platform: &Platform, slope_rad: f64, heading_rad: f64) -> f64 {
+    let g = rollguard_core::math::G_MPS2 * slope_rad.sin();
+    RolloverIndex::new(platform, IndexForm::PerSide)
+        .at(
+            0.0,
+            0.0,
+            g * heading_rad.sin(),
+            g * heading_rad.cos(),
+            slope_rad.cos(),
+        )
+        .peak()
+        .0
 }
 
 #[derive(Debug, Default, Deserialize)]
@@ -295,6 +319,15 @@ impl Scenario {
             "an ordered [lo, hi] within [0.05, 10]",
             format!("{:?}", raw.terrain.friction),
         )?;
+        if let Some(x) = raw.terrain.start_static_index_max {
+            check(
+                path,
+                "terrain.start_static_index_max",
+                x > 0.0 && x <= 1.0,
+                "in (0, 1]",
+                x,
+            )?;
+        }
         let pt = &raw.perturbation;
         check(
             path,
@@ -438,7 +471,15 @@ impl Scenario {
                 let slope = rng.uniform(raw.terrain.slope_deg[0], raw.terrain.slope_deg[1]);
                 let friction = rng.uniform(raw.terrain.friction[0], raw.terrain.friction[1])
                     * (1.0 + rng.uniform(-pt.friction_rel, pt.friction_rel));
-                let start_yaw_rad = rng.uniform(-std::f64::consts::PI, std::f64::consts::PI);
+                let mut start_yaw_rad = rng.uniform(-std::f64::consts::PI, std::f64::consts::PI);
+                if let Some(max) = raw.terrain.start_static_index_max {
+                    for _ in 1..MAX_START_DRAWS {
+                        if static_index_at_rest(&truth, slope.to_radians(), start_yaw_rad) <= max {
+                            break;
+                        }
+                        start_yaw_rad = rng.uniform(-std::f64::consts::PI, std::f64::consts::PI);
+                    }
+                }
                 let noise_seed = rng.next_u64();
                 trials.push(PlannedTrial {
                     index: trials.len(),

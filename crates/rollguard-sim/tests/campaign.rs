@@ -1,7 +1,7 @@
 //! Scored scenario tests and the determinism golden of the simulator.
 
 use rollguard_sim::campaign::{run_campaign, spec_for, summarize};
-use rollguard_sim::scenario::Scenario;
+use rollguard_sim::scenario::{static_index_at_rest, Scenario};
 use rollguard_sim::trial::{run_trial, MonitorChoice};
 
 const PAPER: &str = include_str!("../../../scenarios/paper-40deg.toml");
@@ -33,6 +33,25 @@ fn shipped_scenarios_parse() {
     .unwrap();
     assert_eq!(r.trials.len(), 200, "100 per platform");
     assert!(r.trials.iter().any(|t| t.platform_name == "jackal"));
+    // Its start headings are redrawn until the vehicle at rest is within
+    // the monitor's limit (start_static_index_max = 0.8).
+    for t in &r.trials {
+        let at_rest = static_index_at_rest(&t.truth, t.physics.slope_rad, t.start_yaw_rad);
+        assert!(at_rest <= 0.8, "trial {}: {at_rest}", t.index);
+    }
+    let e = Scenario::parse(
+        "bad",
+        &include_str!("../../../scenarios/random-slopes.toml").replace(
+            "start_static_index_max = 0.8",
+            "start_static_index_max = 1.5",
+        ),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("terrain.start_static_index_max") && e.contains("1.5"),
+        "{e}"
+    );
 }
 
 #[test]
