@@ -363,6 +363,7 @@ impl<M: MotionModel> Monitor<M> {
             yaw_brake_decel_radps2: l.yaw_brake_decel_radps2,
             rho_max: self.settings.rho_max,
             brake_decel_max_mps2: l.accel_max_mps2,
+            brake_decel_max_reversing_mps2: l.accel_max_mps2,
         };
         // A (0, 0) command brakes at the platform's acceleration limit. Where
         // the end index cannot take that (moving forward, braking loads the
@@ -370,8 +371,13 @@ impl<M: MotionModel> Monitor<M> {
         // rate instead, and no slower than a tenth of the guaranteed rate:
         // where even that is too much the tube reports the end index, the
         // state is unsafe, and stopping slowly is still the best available.
-        if let Some(rate) = self.stop_ramp_rate(&scene, state.twist.v_mps) {
-            scene.brake_decel_max_mps2 = rate;
+        // By direction, since the speed may change sign within the horizon;
+        // the slowest stop (for the stopping time) is the gentler ramp.
+        let fwd = self.stop_ramp_rate(&scene, 1.0);
+        let rev = self.stop_ramp_rate(&scene, -1.0);
+        scene.brake_decel_max_mps2 = fwd.unwrap_or(l.accel_max_mps2);
+        scene.brake_decel_max_reversing_mps2 = rev.unwrap_or(l.accel_max_mps2);
+        for rate in [fwd, rev].into_iter().flatten() {
             scene.brake_decel_mps2 = scene.brake_decel_mps2.min(rate);
         }
         scene

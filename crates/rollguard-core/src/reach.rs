@@ -39,10 +39,12 @@ pub(crate) struct Scene {
     /// guaranteed): the guaranteed rate, lowered where the monitor ramps
     /// the stop more gently for the end index.
     pub brake_decel_mps2: f64,
-    /// Fastest deceleration of the stop, m/s²: the platform's acceleration
-    /// limit for a (0, 0) command, the ramp's rate for a controlled stop.
-    /// Only the end indices read it.
+    /// Fastest deceleration of the stop from a forward speed, m/s²: the
+    /// platform's acceleration limit for a (0, 0) command, the ramp's rate
+    /// for a controlled stop. Only the end indices read it.
     pub brake_decel_max_mps2: f64,
+    /// The same from a reversing speed (the stop then loads the rear).
+    pub brake_decel_max_reversing_mps2: f64,
     /// Guaranteed yaw deceleration, rad/s².
     pub yaw_brake_decel_radps2: f64,
     /// Limit on the index.
@@ -169,7 +171,11 @@ impl<'a> Tube<'a> {
             let (v0, w0) = (self.v, self.w);
             for k in 1..=BRAKE_SEGMENTS {
                 let t = dt * k as f64;
-                let accel = braking_accel(self.v, self.scene.brake_decel_max_mps2.max(a));
+                let accel = braking_accel(
+                    self.v,
+                    self.scene.brake_decel_max_mps2.max(a),
+                    self.scene.brake_decel_max_reversing_mps2.max(a),
+                );
                 self.advance(shrink(v0, a * t), shrink(w0, alpha * t), accel, dt);
             }
         }
@@ -180,12 +186,13 @@ impl<'a> Tube<'a> {
     }
 }
 
-/// The longitudinal acceleration while braking at `decel` from speeds in
-/// `v`: opposing the motion, zero once stopped.
-fn braking_accel(v: Interval, decel: f64) -> Interval {
+/// The longitudinal acceleration while braking from speeds in `v`, at up
+/// to `forward` m/s² from forward speeds and `reversing` from reversing
+/// ones: opposing the motion, zero once stopped.
+fn braking_accel(v: Interval, forward: f64, reversing: f64) -> Interval {
     Interval {
-        lo: if v.hi > 0.0 { -decel } else { 0.0 },
-        hi: if v.lo < 0.0 { decel } else { 0.0 },
+        lo: if v.hi > 0.0 { -forward } else { 0.0 },
+        hi: if v.lo < 0.0 { reversing } else { 0.0 },
     }
 }
 
@@ -231,6 +238,7 @@ mod tests {
             heading_rad: heading_deg.to_radians(),
             brake_decel_mps2: brake_decel_on_slope(1.5, 1.0, libm::sin(a), libm::cos(a)),
             brake_decel_max_mps2: 1.5,
+            brake_decel_max_reversing_mps2: 1.5,
             yaw_brake_decel_radps2: 3.0,
             rho_max: 0.8,
         }
@@ -281,6 +289,17 @@ mod tests {
         let r = Tube::start(&s, Interval::point(-1.0), Interval::point(0.0)).brake_and_finish();
         assert_eq!(r.side, Side::Front);
         assert!((r.peak - 0.42580).abs() < 1e-4, "{}", r.peak);
+    }
+
+    #[test]
+    fn a_speed_that_may_change_sign_is_braked_at_each_directions_rate() {
+        // Regression: the stop's fastest rate was taken from the measured
+        // speed's direction only, so a command reversing within the horizon
+        // was checked against the wrong end's braking load.
+        let a = braking_accel(Interval { lo: -0.2, hi: 0.5 }, 1.0, 3.0);
+        assert_eq!((a.lo, a.hi), (-1.0, 3.0));
+        let a = braking_accel(Interval { lo: 0.1, hi: 0.5 }, 1.0, 3.0);
+        assert_eq!((a.lo, a.hi), (-1.0, 0.0));
     }
 
     #[test]
