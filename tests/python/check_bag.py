@@ -27,6 +27,7 @@ def main() -> int:
         assert found == TOPICS, f"topics {found}"
         counts = {t: 0 for t in TOPICS}
         last_t = -1
+        odom_v, out = {}, {}
         for conn, t, raw in reader.messages():
             msg = reader.deserialize(raw, conn.msgtype)
             counts[conn.topic] += 1
@@ -34,8 +35,10 @@ def main() -> int:
             last_t = t
             if conn.topic == "/cmd_vel_in":
                 assert msg.twist.linear.x == cmd_v and msg.twist.angular.z == cmd_w, msg
+            elif conn.topic == "/odom":
+                odom_v[t] = msg.twist.twist.linear.x
             elif conn.topic == "/cmd_vel_out":
-                assert abs(msg.twist.linear.x) <= abs(cmd_v) + 1e-12
+                out[t] = (msg.twist.linear.x, msg.twist.angular.z)
             elif conn.topic == "/imu":
                 q = msg.orientation
                 assert abs(math.sqrt(q.x**2 + q.y**2 + q.z**2 + q.w**2) - 1) < 1e-5, q
@@ -47,6 +50,14 @@ def main() -> int:
                 assert list(msg.name) == ["left_wheel", "right_wheel"] and len(msg.velocity) == 2, msg
             elif conn.topic == "/tf":
                 assert len(msg.transforms) == 1 and msg.transforms[0].child_frame_id == "base_link"
+        # The monitor never asks for more speed than the command or the speed
+        # it measured that tick (its controlled stop and its acceleration
+        # ramp start from the latter), nor for more turn than the command,
+        # nor the other way round.
+        for t, (v, w) in out.items():
+            bound = max(abs(cmd_v), abs(odom_v.get(t, 0.0)))
+            assert abs(v) <= bound + 1e-9, (t, v, cmd_v, odom_v.get(t))
+            assert abs(w) <= abs(cmd_w) + 1e-12 and w * cmd_w >= 0, (t, w, cmd_w)
         n = counts["/cmd_vel_in"]
         assert n > 10 and all(c == n for c in counts.values()), counts
     print(f"rosbags read {sum(counts.values())} messages on {len(counts)} topics: ok")

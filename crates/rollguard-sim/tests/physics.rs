@@ -17,12 +17,16 @@ fn settings(slope_deg: f64, friction: f64) -> PhysicsSettings {
 /// Ramps the slope up by 1°/s with the wheels held; returns the slope at
 /// which one side's wheels leave the ground.
 fn tip_angle_deg(yaw_deg: f64) -> f64 {
-    let p = presets::husky();
-    let mut w = World::new(&p, settings(45.0, 3.0), yaw_deg.to_radians());
+    tip_angle_of(&presets::husky(), yaw_deg, 45.0)
+}
+
+/// The same for any platform, from `start_deg`.
+fn tip_angle_of(p: &rollguard_core::Platform, yaw_deg: f64, start_deg: f64) -> f64 {
+    let mut w = World::new(p, settings(start_deg, 3.0), yaw_deg.to_radians());
     for _ in 0..500 {
         w.step();
     }
-    let mut slope = 45.0f64;
+    let mut slope = start_deg;
     while slope < 75.0 {
         w.set_slope(slope.to_radians());
         w.step();
@@ -51,6 +55,19 @@ fn static_tipping_matches_the_outer_edge_angle_on_both_sides() {
         "right {right} vs {want_right}"
     );
     assert!((left - want_left).abs() < 2.0, "left {left} vs {want_left}");
+}
+
+#[test]
+fn static_pitch_over_matches_the_axle_angle_at_both_ends() {
+    // Jackal: atan((wheelbase/2)/h) = atan(0.131/0.1271) = 45.87°, facing
+    // downhill (over the front axle) and uphill (over the rear).
+    let p = presets::jackal();
+    let want = static_tip_angle_rad(&p, Side::Front).to_degrees();
+    let front = tip_angle_of(&p, 0.0, 35.0);
+    let rear = tip_angle_of(&p, 180.0, 35.0);
+    println!("pitch-over front {front:.2}, rear {rear:.2} (analytic {want:.2})");
+    assert!((front - want).abs() < 2.0, "front {front} vs {want}");
+    assert!((rear - want).abs() < 2.0, "rear {rear} vs {want}");
 }
 
 use rollguard_core::Twist;
