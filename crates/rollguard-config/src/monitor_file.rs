@@ -49,6 +49,7 @@ pub struct RawMonitor {
     pub limit_release_per_s: Option<f64>,
     pub max_state_age_s: Option<f64>,
     pub limit_search_steps: Option<u8>,
+    pub load_observer_tau_s: Option<f64>,
 }
 
 /// `mode = "brake" | "limit" | "paper"`.
@@ -115,6 +116,7 @@ impl RawMonitor {
             release_hold_s: self.release_hold_s.unwrap_or(base.release_hold_s),
             limit_release_per_s: self.limit_release_per_s.unwrap_or(base.limit_release_per_s),
             max_state_age_s: self.max_state_age_s.unwrap_or(base.max_state_age_s),
+            load_observer_tau_s: self.load_observer_tau_s.unwrap_or(base.load_observer_tau_s),
             limit_search_steps: self.limit_search_steps.unwrap_or(base.limit_search_steps),
         };
         s.validate().map_err(|error| ConfigError::Invalid {

@@ -77,6 +77,8 @@ pub enum Field {
     CommandSpeed,
     /// Proposed turn rate.
     CommandTurnRate,
+    /// The IMU's specific force (measured-load observer).
+    SpecificForce,
 }
 
 impl Field {
@@ -91,6 +93,7 @@ impl Field {
             Field::Heading => "state.attitude.heading_from_fall_line_rad",
             Field::CommandSpeed => "command.v_mps",
             Field::CommandTurnRate => "command.w_radps",
+            Field::SpecificForce => "imu.specific_force_mps2",
         }
     }
 }

@@ -89,6 +89,11 @@ struct Memory {
     last_intervention_s: Option<f64>,
     last_scale: f64,
     paper_last: Option<(f64, Decision)>,
+    /// The observer's low-passed lateral specific force: (time of the last
+    /// sample, s; value, m/s², + toward the left).
+    lateral_force: Option<(f64, f64)>,
+    /// The last specific-force sample was not finite.
+    force_fault: bool,
 }
 
 /// The rollover monitor.
@@ -164,10 +169,41 @@ impl<M: MotionModel> Monitor<M> {
         };
     }
 
+    /// Feeds the measured-load observer one IMU sample taken at `stamp_s`
+    /// (the clock of `step`): the specific force in the body frame (REP-103:
+    /// x forward, y left, z up; what `sensor_msgs/Imu.linear_acceleration`
+    /// carries), m/s². Ignored while `Settings::load_observer_tau_s` is 0.
+    /// A non-finite sample makes the next `step`s fail safe until a finite
+    /// one arrives; a sample older than the filtered value is skipped.
+    pub fn observe_specific_force(&mut self, stamp_s: f64, f_body_mps2: [f64; 3]) {
+        let tau = self.settings.load_observer_tau_s;
+        if tau <= 0.0 {
+            return;
+        }
+        let f_y = f_body_mps2[1];
+        if !stamp_s.is_finite() || f_body_mps2.iter().any(|x| !x.is_finite()) {
+            self.memory.force_fault = true;
+            self.memory.lateral_force = None;
+            return;
+        }
+        self.memory.force_fault = false;
+        self.memory.lateral_force = match self.memory.lateral_force {
+            Some((t, y)) if stamp_s > t => {
+                let k = (stamp_s - t) / (tau + (stamp_s - t));
+                Some((stamp_s, y + k * (f_y - y)))
+            }
+            Some(old) => Some(old),
+            None => Some((stamp_s, f_y)),
+        };
+    }
+
     /// One decision tick at time `now_s` (any monotonic clock, s).
     pub fn step(&mut self, now_s: f64, state: &MeasuredState, proposed: Twist) -> Decision {
         if let Err(reason) = self.check_inputs(now_s, state, proposed) {
             return self.fail_safe(now_s, reason);
+        }
+        if self.memory.force_fault {
+            return self.fail_safe(now_s, Reason::NonFinite(Field::SpecificForce));
         }
         let prev_now_s = self.memory.last_now_s.replace(now_s);
         if let Some(prev) = prev_now_s {
@@ -362,9 +398,23 @@ impl<M: MotionModel> Monitor<M> {
             ),
             yaw_brake_decel_radps2: l.yaw_brake_decel_radps2,
             rho_max: self.settings.rho_max,
+            load_bias_mps2: (0.0, 0.0),
             brake_decel_max_mps2: l.accel_max_mps2,
             brake_decel_max_reversing_mps2: l.accel_max_mps2,
         };
+        // The measured-load observer: what the IMU says pushes toward a side
+        // beyond the model's v·ω + g·sin α·sin δ at the measured state. A
+        // filtered value older than the state's age limit is not used.
+        if let Some((t, f_y)) = self.memory.lateral_force {
+            let fresh = self.settings.max_state_age_s <= 0.0
+                || (state.stamp_s - t).abs() <= self.settings.max_state_age_s;
+            if fresh && self.settings.load_observer_tau_s > 0.0 {
+                let modelled = state.twist.v_mps * state.twist.w_radps
+                    + scene.lateral_gravity_mps2 * sin(scene.heading_rad);
+                let missed = f_y - modelled;
+                scene.load_bias_mps2 = (missed.max(0.0), (-missed).max(0.0));
+            }
+        }
         // A (0, 0) command brakes at the platform's acceleration limit. Where
         // the end index cannot take that (moving forward, braking loads the
         // front; reversing, the rear), the stop is ramped at the end-safe

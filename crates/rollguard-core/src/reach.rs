@@ -49,6 +49,9 @@ pub(crate) struct Scene {
     pub yaw_brake_decel_radps2: f64,
     /// Limit on the index.
     pub rho_max: f64,
+    /// Measured lateral load the model misses, toward the right and toward
+    /// the left (each ≥ 0), m/s²: added to every lateral load.
+    pub load_bias_mps2: (f64, f64),
 }
 
 impl Scene {
@@ -57,8 +60,18 @@ impl Scene {
         let g = self.lateral_gravity_mps2;
         let lat = g * crate::math::sin(self.heading_rad);
         let lon = g * crate::math::cos(self.heading_rad);
+        let a_r = v_mps * w_radps + lat;
+        let (br, bl) = self.load_bias_mps2;
         self.index
-            .at(v_mps, w_radps, lat, lon, self.cos_slope)
+            .of_loads(
+                Loads {
+                    right: a_r + br,
+                    left: -a_r + bl,
+                    front: lon,
+                    rear: -lon,
+                },
+                self.cos_slope,
+            )
             .peak()
     }
 
@@ -124,8 +137,8 @@ impl<'a> Tube<'a> {
         let g = self.scene.lateral_gravity_mps2;
         let idx = self.scene.index.of_loads(
             Loads {
-                right: vw.hi + g * s.hi,
-                left: -vw.lo - g * s.lo,
+                right: vw.hi + g * s.hi + self.scene.load_bias_mps2.0,
+                left: -vw.lo - g * s.lo + self.scene.load_bias_mps2.1,
                 front: -accel.lo + g * c.hi,
                 rear: accel.hi - g * c.lo,
             },
@@ -241,6 +254,7 @@ mod tests {
             brake_decel_max_reversing_mps2: 1.5,
             yaw_brake_decel_radps2: 3.0,
             rho_max: 0.8,
+            load_bias_mps2: (0.0, 0.0),
         }
     }
 

@@ -66,6 +66,18 @@ pub struct Settings {
     pub max_state_age_s: f64,
     /// Bisection steps of the limit search (λ resolution 2^-n). Default 10.
     pub limit_search_steps: u8,
+    /// Time constant of the measured-load observer, s; 0 turns it off. The
+    /// IMU's lateral specific force (fed with
+    /// `Monitor::observe_specific_force`), low-passed with this time
+    /// constant, minus the model's lateral load at the measured state is
+    /// the load the model misses; where positive it is added toward that
+    /// side to every lateral load the check predicts. Only adds load, never
+    /// removes it. Default 0.3 s (smooths the 20–50 Hz judder of skid
+    /// turning; in the simulator it took limit mode's CI rollovers at
+    /// (1 m/s, 2 rad/s) from 1 of 6 to 0 without a single extra
+    /// intervention on flat ground). The IMU frame must be aligned with
+    /// the body, as the attitude already assumes. Paper mode: 0.
+    pub load_observer_tau_s: f64,
 }
 
 impl Default for Settings {
@@ -83,6 +95,7 @@ impl Default for Settings {
             limit_release_per_s: 2.0,
             max_state_age_s: 0.25,
             limit_search_steps: 10,
+            load_observer_tau_s: 0.3,
         }
     }
 }
@@ -116,6 +129,7 @@ impl Settings {
             period_s: 1.0,
             rho_max: 1.0,
             index_form: IndexForm::PaperEq7,
+            load_observer_tau_s: 0.0,
             ..Self::default()
         }
     }
@@ -174,6 +188,13 @@ impl Settings {
             0.0,
             10.0,
             "in [0, 10] s (0 disables)",
+        )?;
+        range(
+            "monitor.load_observer_tau_s",
+            self.load_observer_tau_s,
+            0.0,
+            5.0,
+            "in [0, 5] s (0 disables)",
         )?;
         if self.limit_search_steps == 0 || self.limit_search_steps > 30 {
             return Err(InvalidParam {

@@ -274,3 +274,69 @@ fn paper_mode_misses_what_the_sound_check_catches() {
     assert_eq!(b.action, Action::Brake);
     assert_eq!(p.action, Action::Pass, "{:?}", p);
 }
+
+fn husky_observer(tau_s: f64) -> Monitor {
+    Monitor::new(
+        presets::husky(),
+        Settings {
+            load_observer_tau_s: tau_s,
+            ..Settings::default()
+        },
+    )
+    .unwrap()
+}
+
+#[test]
+fn measured_load_beyond_the_model_raises_the_index_and_less_load_does_not_lower_it() {
+    // Husky across a 30° slope (downhill on the right), 1 m/s, 1 rad/s:
+    // modelled a_R = 1 + 9.80665·0.5 = 5.90333 m/s²; index now
+    // 0.1888·5.90333/(0.27355·9.80665·0.866025) = 0.47975.
+    let s = state(30.0, 90.0, 1.0, 1.0, 0.0);
+    let cmd = Twist::new(1.0, 1.0);
+    let plain = husky_observer(0.0).step(0.0, &s, cmd);
+    assert!(
+        (plain.index_now - 0.47975).abs() < 1e-4,
+        "{}",
+        plain.index_now
+    );
+    // The IMU reads 3 m/s² more toward the right (f_y, + left = load to
+    // the right): 8.90333 m/s², index 0.1888·8.90333/2.32320 = 0.72355.
+    let mut m = husky_observer(0.1);
+    for k in 0..50 {
+        m.observe_specific_force(-1.0 + 0.02 * k as f64, [0.0, 5.90333 + 3.0, 8.5]);
+    }
+    let d = m.step(0.0, &s, cmd);
+    assert!((d.index_now - 0.72355).abs() < 1e-4, "{}", d.index_now);
+    assert!(d.peak_index > plain.peak_index + 0.2);
+    // Less load than modelled changes nothing (the bias only adds).
+    let mut m = husky_observer(0.1);
+    for k in 0..50 {
+        m.observe_specific_force(-1.0 + 0.02 * k as f64, [0.0, 5.90333 - 3.0, 8.5]);
+    }
+    let d = m.step(0.0, &s, cmd);
+    assert_eq!(
+        (d.index_now, d.peak_index),
+        (plain.index_now, plain.peak_index)
+    );
+    // Off (τ = 0), samples are ignored.
+    let mut m = husky_observer(0.0);
+    m.observe_specific_force(-0.5, [0.0, 20.0, 8.5]);
+    assert_eq!(m.step(0.0, &s, cmd).index_now, plain.index_now);
+}
+
+#[test]
+fn a_non_finite_specific_force_fails_safe_until_a_finite_one_arrives() {
+    let mut m = husky_observer(0.2);
+    let s = state(0.0, 0.0, 0.5, 0.0, 0.0);
+    m.observe_specific_force(0.0, [0.0, f64::NAN, 9.8]);
+    let d = m.step(0.0, &s, Twist::new(0.5, 0.0));
+    assert_eq!((d.class, d.action), (Class::Unknown, Action::Brake));
+    assert_eq!(d.reason, Reason::NonFinite(Field::SpecificForce));
+    assert!(d.reason.to_string().contains("imu.specific_force_mps2"));
+    m.observe_specific_force(0.01, [0.0, 0.0, 9.8]);
+    let later = MeasuredState { stamp_s: 0.5, ..s };
+    assert_eq!(
+        m.step(0.5, &later, Twist::new(0.5, 0.0)).action,
+        Action::Pass
+    );
+}

@@ -398,7 +398,12 @@ pub fn run(
             let _ = s.on_odometry(mono_ns(), stamp_of(m.header.stamp), &m.twist.twist);
         });
         drain(&imu_sub, &mut sup, Input::Imu, CAP, |s, m| {
-            let _ = s.on_imu(mono_ns(), stamp_of(m.header.stamp), &m.orientation);
+            let now_ns = mono_ns();
+            if s.on_imu(now_ns, stamp_of(m.header.stamp), &m.orientation)
+                .is_ok()
+            {
+                s.on_specific_force(now_ns, &m);
+            }
         });
         let new_cmds = match &cmd_sub {
             CmdSub::Stamped(sub) => drain(sub, &mut sup, Input::Command, CAP, |s, m| {

@@ -253,7 +253,9 @@ pub fn replay(
         } else if m.topic == topics[2] {
             match decode_cdr::<Imu>(&m.data) {
                 Some(i) => {
-                    let _ = sup.on_imu(t, stamp(i.header.stamp), &i.orientation);
+                    if sup.on_imu(t, stamp(i.header.stamp), &i.orientation).is_ok() {
+                        sup.on_specific_force(t, &i);
+                    }
                 }
                 None => sup.count_malformed(Input::Imu),
             }

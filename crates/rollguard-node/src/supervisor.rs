@@ -455,6 +455,20 @@ impl Supervisor {
         Ok(())
     }
 
+    /// An IMU message's `linear_acceleration` (the specific force, gravity
+    /// included, REP-145), for the monitor's measured-load observer. Skipped
+    /// when the message says it carries none (covariance[0] = −1). A
+    /// non-finite value makes the monitor fail safe until a finite one
+    /// arrives.
+    pub fn on_specific_force(&mut self, arrival_ns: i64, imu: &crate::msgs::Imu) {
+        if imu.linear_acceleration_covariance[0] == -1.0 {
+            return;
+        }
+        let a = &imu.linear_acceleration;
+        let t_s = (arrival_ns - self.epoch_ns) as f64 * 1e-9;
+        self.monitor.observe_specific_force(t_s, [a.x, a.y, a.z]);
+    }
+
     fn freshness<T: Copy>(
         latest: &Option<Latest<T>>,
         input: Input,
@@ -616,6 +630,32 @@ mod tests {
             })
         );
         assert_eq!(t.level, Level::Ok);
+    }
+
+    #[test]
+    fn imu_specific_force_reaches_the_observer_unless_the_message_says_it_has_none() {
+        let imu = |y: f64, cov0: f64| {
+            let mut m = msgs::Imu::default();
+            m.linear_acceleration = msgs::Vector3 { x: 0.0, y, z: 9.8 };
+            m.linear_acceleration_covariance[0] = cov0;
+            m
+        };
+        // "No data" (covariance[0] = -1): even a NaN is not looked at.
+        let mut s = sup(FailurePolicy::PublishZero);
+        feed(&mut s, 10 * MS, (0.5, 0.0), (0.5, 0.0), level_quat());
+        s.on_specific_force(10 * MS, &imu(f64::NAN, -1.0));
+        assert_eq!(s.tick(Now::same(20 * MS)).decision.action, Action::Pass);
+        // With data, a NaN fails safe, naming the field.
+        let mut s = sup(FailurePolicy::PublishZero);
+        feed(&mut s, 10 * MS, (0.5, 0.0), (0.5, 0.0), level_quat());
+        s.on_specific_force(10 * MS, &imu(f64::NAN, 0.0));
+        let t = s.tick(Now::same(20 * MS));
+        assert_eq!(t.decision.action, Action::Brake);
+        assert!(t
+            .decision
+            .reason
+            .to_string()
+            .contains("imu.specific_force_mps2"));
     }
 
     #[test]

@@ -246,6 +246,9 @@ pub fn run_trial(spec: &TrialSpec) -> Result<TrialResult, TrialError> {
         let command = autonomy.command(t, &truth);
         let sample = sensors.read(now);
         let decision = monitor.as_mut().map(|m| {
+            if let Some(s) = sample {
+                m.observe_specific_force(s.stamp_s, s.specific_force_mps2);
+            }
             let state = match sample {
                 Some(s) => MeasuredState {
                     twist: s.odom,

@@ -87,12 +87,11 @@ fn bad_scenario_values_name_the_key() {
 
 /// Scored like nav2's bag tests: count rollovers per mode on the same
 /// (paired) trials. The physics must produce unmonitored rollovers, or the
-/// campaign measures nothing; the default (brake) mode must roll none.
-/// Limit mode is held only to "no worse than unmonitored": it still rolls
-/// now and then at (1 m/s, 2 rad/s), where the simulated chassis carries
-/// ~30 % more lateral load than the index models (README, "Campaigns").
+/// campaign measures nothing; neither sound mode may roll. (Limit mode
+/// rolled 1 of these 6 before the measured-load observer: the simulated
+/// chassis carries ~30 % more lateral load than the model at (1, 2).)
 #[test]
-fn small_campaign_unmonitored_rolls_and_brake_mode_never_does() {
+fn small_campaign_unmonitored_rolls_and_the_monitored_vehicle_never_does() {
     let s = small_paper(6);
     let modes = [
         MonitorChoice::Off,
@@ -120,10 +119,7 @@ fn small_campaign_unmonitored_rolls_and_brake_mode_never_does() {
         "the monitor never intervened"
     );
     assert_eq!(sum[1].rollovers, 0, "brake mode let the vehicle roll");
-    assert!(
-        sum[2].rollovers <= sum[0].rollovers,
-        "limit mode rolled more often than no monitor"
-    );
+    assert_eq!(sum[2].rollovers, 0, "limit mode let the vehicle roll");
 }
 
 #[test]
