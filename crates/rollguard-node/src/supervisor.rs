@@ -457,7 +457,7 @@ impl Supervisor {
 
     /// An IMU message's `linear_acceleration` (the specific force, gravity
     /// included, REP-145), for the monitor's measured-load observer. Skipped
-    /// when the message says it carries none (covariance[0] = −1). A
+    /// when the message says it carries none (`covariance[0]` = −1). A
     /// non-finite value makes the monitor fail safe until a finite one
     /// arrives.
     pub fn on_specific_force(&mut self, arrival_ns: i64, imu: &crate::msgs::Imu) {
@@ -635,10 +635,13 @@ mod tests {
     #[test]
     fn imu_specific_force_reaches_the_observer_unless_the_message_says_it_has_none() {
         let imu = |y: f64, cov0: f64| {
-            let mut m = msgs::Imu::default();
-            m.linear_acceleration = msgs::Vector3 { x: 0.0, y, z: 9.8 };
-            m.linear_acceleration_covariance[0] = cov0;
-            m
+            let mut cov = [0.0; 9];
+            cov[0] = cov0;
+            msgs::Imu {
+                linear_acceleration: msgs::Vector3 { x: 0.0, y, z: 9.8 },
+                linear_acceleration_covariance: cov,
+                ..Default::default()
+            }
         };
         // "No data" (covariance[0] = -1): even a NaN is not looked at.
         let mut s = sup(FailurePolicy::PublishZero);
