@@ -87,6 +87,8 @@ impl From<TubeResult> for Assessment {
 struct Memory {
     last_now_s: Option<f64>,
     last_intervention_s: Option<f64>,
+    /// Limit mode: the last tick that output the full stop (λ = 0).
+    last_stop_s: Option<f64>,
     last_scale: f64,
     paper_last: Option<(f64, Decision)>,
     /// The observer's low-passed lateral specific force: (time of the last
@@ -600,6 +602,20 @@ impl<M: MotionModel> Monitor<M> {
                 }
             }
             Mode::Limit => {
+                // After a full stop, hold it for the release time before λ
+                // may rise again (as brake mode does), so a stop forced by
+                // an unsafe state is not resumed into the same manoeuvre.
+                if scale <= 0.0 {
+                    self.memory.last_stop_s = Some(now_s);
+                } else if self
+                    .memory
+                    .last_stop_s
+                    .is_some_and(|t| now_s - t < self.settings.release_hold_s)
+                {
+                    scale = 0.0;
+                    reason = Reason::ReleaseHold;
+                    out_tube = brake.unwrap_or_else(|| self.command_tube(scene, state.twist, stop));
+                }
                 if let Some(prev) = prev_now_s {
                     let cap =
                         self.memory.last_scale + self.settings.limit_release_per_s * (now_s - prev);

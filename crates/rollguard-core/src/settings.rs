@@ -56,7 +56,8 @@ pub struct Settings {
     /// downhill braking deceleration at μ·g·cos α − g·sin α. Default 1.0.
     pub terrain_friction: f64,
     /// Brake mode: an intervention is held until the proposed command has
-    /// passed for this long, s. Default 0.3.
+    /// passed for this long, s; limit mode holds a full stop (λ = 0) this
+    /// long before λ may rise. Default 0.3.
     pub release_hold_s: f64,
     /// Limit mode: the kept fraction λ may rise by at most this per second,
     /// 1/s. Default 2.0 (full release in 0.5 s).

@@ -340,3 +340,26 @@ fn a_non_finite_specific_force_fails_safe_until_a_finite_one_arrives() {
         Action::Pass
     );
 }
+
+#[test]
+fn limit_mode_holds_a_full_stop_for_the_release_time_before_releasing() {
+    // Regression (random-slopes trial 186): a full stop forced by an unsafe
+    // state was resumed at once, λ rising 2/s, into the same spin that had
+    // bounced a Jackal to the edge; it pitched over. Now the stop is held
+    // 0.3 s, as in brake mode, then released at the limit rate.
+    let mut m = jackal(Mode::Limit);
+    let unsafe_state = state(46.0, 0.0, 0.0, 0.0, 0.0);
+    let d = m.step(0.0, &unsafe_state, Twist::new(0.1, 0.0));
+    assert_eq!((d.class, d.action), (Class::Unsafe, Action::Brake));
+    let calm = state(0.0, 0.0, 0.0, 0.0, 0.1);
+    let d = m.step(0.1, &calm, Twist::new(0.1, 0.0));
+    assert_eq!((d.action, d.reason), (Action::Brake, Reason::ReleaseHold));
+    // 0.31 s: the hold is over; λ may rise 2/s from 0 since the last tick.
+    let later = MeasuredState {
+        stamp_s: 0.31,
+        ..calm
+    };
+    let d = m.step(0.31, &later, Twist::new(0.1, 0.0));
+    assert_eq!((d.action, d.reason), (Action::Limit, Reason::ReleaseHold));
+    assert!((d.limit_scale - 0.42).abs() < 1e-9, "{}", d.limit_scale);
+}
