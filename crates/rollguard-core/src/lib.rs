@@ -51,6 +51,7 @@ pub mod monitor;
 pub mod paper;
 pub mod platform;
 pub mod presets;
+pub mod ramp;
 mod reach;
 pub mod rollover;
 pub mod settings;

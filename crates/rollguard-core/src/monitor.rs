@@ -9,6 +9,7 @@ use crate::kinematics::Twist;
 use crate::math::{cos, sin, Interval, G_MPS2};
 use crate::model::{AnyModel, ModelError, MotionModel};
 use crate::platform::{InvalidParam, Platform};
+use crate::ramp::{blend, Ramps};
 use crate::reach::{brake_decel_on_slope, Scene, Tube, TubeResult};
 use crate::rollover::{IndexForm, RolloverIndex, Side};
 use crate::settings::{Mode, Settings, MAX_PREDICTION_SAMPLES};
@@ -17,11 +18,6 @@ use crate::terrain::Attitude;
 /// A measured speed or turn rate beyond this multiple of the platform's own
 /// limit is treated as a sensor fault, not a state to reason about.
 pub const MEASURED_RANGE_FACTOR: f64 = 3.0;
-
-/// The speed ramps (shaped commands, the controlled stop) aim this fraction
-/// of ρ_max, so that the motion model's transient over a period and the
-/// heading's drift do not reach the limit the tube then checks.
-pub const END_RAMP_FRACTION: f64 = 0.9;
 
 /// What the platform's sensors say now.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -249,71 +245,17 @@ impl<M: MotionModel> Monitor<M> {
         self.stop_command(&self.scene(state), state.twist)
     }
 
-    /// The controlled stop's deceleration from speed `v_mps`, m/s², when the
-    /// end index cannot take the platform's own braking of (0, 0) at its
-    /// acceleration limit; `None` when it can.
-    fn stop_ramp_rate(&self, scene: &Scene, v_mps: f64) -> Option<f64> {
-        let (dec, acc) = self.end_accel_limits(scene);
-        let end_safe = if v_mps > 0.0 {
-            dec
-        } else if v_mps < 0.0 {
-            acc
-        } else {
-            dec.min(acc)
-        };
-        let l = &self.platform.limits;
-        (end_safe < l.accel_max_mps2).then(|| end_safe.max(0.1 * l.brake_decel_mps2))
+    fn ramps(&self, scene: &Scene) -> Ramps {
+        Ramps::new(
+            scene,
+            &self.platform.limits,
+            self.settings.rho_max,
+            self.settings.period_s,
+        )
     }
 
     fn stop_command(&self, scene: &Scene, start: Twist) -> Twist {
-        let Some(rate) = self.stop_ramp_rate(scene, start.v_mps) else {
-            return Twist::ZERO;
-        };
-        let step = rate * self.settings.period_s;
-        let v_max = self.platform.limits.v_max_mps;
-        Twist {
-            v_mps: crate::math::approach(start.v_mps, 0.0, step)
-                .max(-v_max)
-                .min(v_max),
-            w_radps: 0.0,
-        }
-    }
-
-    /// The proposed command with its speed change limited to what one
-    /// period at the end-safe accelerations allows (from the measured
-    /// speed), so the platform is never asked to pitch itself over.
-    fn shaped(&self, scene: &Scene, start: Twist, cmd: Twist) -> Twist {
-        let (dec, acc) = self.end_accel_limits(scene);
-        let a_max = self.platform.limits.accel_max_mps2;
-        let p = self.settings.period_s;
-        // Where the platform's own rate limit is end-safe, leave it to it.
-        let lo = if dec < a_max {
-            start.v_mps - dec.max(0.0) * p
-        } else {
-            f64::NEG_INFINITY
-        };
-        let hi = if acc < a_max {
-            start.v_mps + acc.max(0.0) * p
-        } else {
-            f64::INFINITY
-        };
-        Twist {
-            v_mps: cmd.v_mps.max(lo).min(hi),
-            ..cmd
-        }
-    }
-
-    /// Largest deceleration and acceleration (both ≥ 0 when feasible, m/s²)
-    /// that keep the end indices at `END_RAMP_FRACTION`·ρ_max at the
-    /// current heading, capped by the platform's acceleration limit.
-    fn end_accel_limits(&self, scene: &Scene) -> (f64, f64) {
-        let (lo, hi) = scene.index.end_accel_limits_mps2(
-            END_RAMP_FRACTION * self.settings.rho_max,
-            scene.longitudinal_gravity_mps2(),
-            scene.cos_slope,
-        );
-        let a = self.platform.limits.accel_max_mps2;
-        ((-lo).min(a), hi.min(a))
+        self.ramps(scene).stop(start)
     }
 
     fn fail_safe(&mut self, now_s: f64, reason: Reason) -> Decision {
@@ -425,8 +367,9 @@ impl<M: MotionModel> Monitor<M> {
         // state is unsafe, and stopping slowly is still the best available.
         // By direction, since the speed may change sign within the horizon;
         // the slowest stop (for the stopping time) is the gentler ramp.
-        let fwd = self.stop_ramp_rate(&scene, 1.0);
-        let rev = self.stop_ramp_rate(&scene, -1.0);
+        let ramps = self.ramps(&scene);
+        let fwd = ramps.stop_rate_mps2(1.0);
+        let rev = ramps.stop_rate_mps2(-1.0);
         scene.brake_decel_max_mps2 = fwd.unwrap_or(l.accel_max_mps2);
         scene.brake_decel_max_reversing_mps2 = rev.unwrap_or(l.accel_max_mps2);
         for rate in [fwd, rev].into_iter().flatten() {
@@ -488,11 +431,8 @@ impl<M: MotionModel> Monitor<M> {
         );
         // The platform only ever receives shaped commands (or the controlled
         // stop), so its mean acceleration stays within the end-safe limits.
-        let (dec, acc) = self.end_accel_limits(scene);
-        let accel = Interval {
-            lo: -dec.max(0.0),
-            hi: acc.max(0.0),
-        };
+        let (dec, acc) = self.ramps(scene).allowed_mps2();
+        let accel = Interval { lo: -dec, hi: acc };
         let mut tube = Tube::start(
             scene,
             Interval::point(start.v_mps),
@@ -536,7 +476,7 @@ impl<M: MotionModel> Monitor<M> {
         let (index_now, index_now_side) = scene.index_now(state.twist.v_mps, state.twist.w_radps);
         // The command the platform would get if the check passes it: its
         // speed change limited to the end-safe acceleration.
-        let cmd = self.shaped(scene, state.twist, proposed);
+        let cmd = self.ramps(scene).shape(state.twist, proposed);
         let shaped = cmd != proposed;
         let stop = self.stop_command(scene, state.twist);
         let cand = self.command_tube(scene, state.twist, cmd);
@@ -750,21 +690,6 @@ impl<M: MotionModel> Monitor<M> {
         };
         self.memory.paper_last = Some((now_s, d));
         d
-    }
-}
-
-/// `stop + λ·(cmd − stop)`: λ = 1 is the command, λ = 0 the controlled
-/// stop. The stop turns at zero, so the turn rate is λ·ω exactly; the speed
-/// moves from the stop's toward the command's (when the command asks for
-/// less speed than the stop's ramp, the ramp's is kept: slower would brake
-/// harder than the end index allows).
-fn blend(stop: Twist, cmd: Twist, lambda: f64) -> Twist {
-    if lambda >= 1.0 {
-        return cmd;
-    }
-    Twist {
-        v_mps: stop.v_mps + lambda * (cmd.v_mps - stop.v_mps),
-        w_radps: lambda * cmd.w_radps,
     }
 }
 
