@@ -4,7 +4,7 @@
 //! without `std` and on every target (the simulator's determinism goldens rely
 //! on that).
 
-use core::f64::consts::{FRAC_PI_2, TAU};
+use core::f64::consts::{FRAC_PI_2, PI, TAU};
 
 /// Standard gravity, m/s² (CGPM 1901, the value ROS and Gazebo use).
 pub const G_MPS2: f64 = 9.80665;
@@ -97,13 +97,41 @@ impl Interval {
         }
     }
 
-    /// Bounds of `cos(x)` over the interval (`cos x = sin(x + π/2)`).
+    /// Bounds of `cos(x)` over the interval (exact, like [`Self::sin_range`]).
     pub fn cos_range(self) -> Self {
-        Self {
-            lo: self.lo + FRAC_PI_2,
-            hi: self.hi + FRAC_PI_2,
+        self.sin_cos_range().1
+    }
+
+    /// Bounds of `sin(x)` and of `cos(x)` over the interval, from one
+    /// `sincos` per end (the tube needs both for every segment).
+    pub fn sin_cos_range(self) -> (Self, Self) {
+        if self.hi - self.lo >= TAU {
+            let all = Self { lo: -1.0, hi: 1.0 };
+            return (all, all);
         }
-        .sin_range()
+        let (s_lo, c_lo) = libm::sincos(self.lo);
+        let (s_hi, c_hi) = libm::sincos(self.hi);
+        let range = |a: f64, b: f64, crest: f64, trough: f64| Self {
+            lo: if self.holds_phase(trough) {
+                -1.0
+            } else {
+                a.min(b)
+            },
+            hi: if self.holds_phase(crest) {
+                1.0
+            } else {
+                a.max(b)
+            },
+        };
+        (
+            range(s_lo, s_hi, FRAC_PI_2, -FRAC_PI_2),
+            range(c_lo, c_hi, 0.0, PI),
+        )
+    }
+
+    /// True when `phase + k·2π` lies inside for some integer k.
+    fn holds_phase(self, phase: f64) -> bool {
+        phase + TAU * ceil((self.lo - phase) / TAU) <= self.hi
     }
 
     /// Bounds of `sin(x)` over the interval (exact: `±1` where a crest or a
@@ -158,6 +186,32 @@ mod tests {
         }
         .sin_range();
         assert_eq!((r.lo, r.hi), (-1.0, 1.0));
+    }
+
+    #[test]
+    fn sin_cos_range_agrees_with_the_separate_ranges() {
+        for (lo, hi) in [
+            (-0.3, 0.2),
+            (0.0, PI),
+            (3.0, 5.0),
+            (-10.0, 10.0),
+            (1.0, 1.0),
+            (7.0, 8.5),
+        ] {
+            let i = Interval { lo, hi };
+            let (s, c) = i.sin_cos_range();
+            assert_eq!(s, i.sin_range(), "{lo}..{hi}");
+            // cos via the shifted sine, to rounding.
+            let shifted = Interval {
+                lo: lo + FRAC_PI_2,
+                hi: hi + FRAC_PI_2,
+            }
+            .sin_range();
+            assert!(
+                (c.lo - shifted.lo).abs() < 1e-12 && (c.hi - shifted.hi).abs() < 1e-12,
+                "{lo}..{hi}"
+            );
+        }
     }
 
     #[test]

@@ -132,8 +132,7 @@ impl<'a> Tube<'a> {
 
     fn evaluate(&mut self, v: Interval, w: Interval, accel: Interval, heading: Interval, t_s: f64) {
         let vw = v.product(w);
-        let s = heading.sin_range();
-        let c = heading.cos_range();
+        let (s, c) = heading.sin_cos_range();
         let g = self.scene.lateral_gravity_mps2;
         let idx = self.scene.index.of_loads(
             Loads {
