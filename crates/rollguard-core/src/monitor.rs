@@ -232,8 +232,9 @@ impl<M: MotionModel> Monitor<M> {
     /// limit.
     pub fn is_recoverable(&self, state: &MeasuredState) -> bool {
         let scene = self.scene(state);
-        self.assess_command(state, self.stop_command(&scene, state.twist))
-            .ok
+        let stop = scene.ramps.stop(state.twist);
+        self.command_tube(&scene, state.twist, stop)
+            .ok(self.settings.rho_max)
     }
 
     /// The controlled stop's command from `state`: the measured speed moved
@@ -242,20 +243,7 @@ impl<M: MotionModel> Monitor<M> {
     /// command is its acceleration limit, 20 m/s² on the Jackal, which
     /// pitches it over braking downhill).
     pub fn controlled_stop(&self, state: &MeasuredState) -> Twist {
-        self.stop_command(&self.scene(state), state.twist)
-    }
-
-    fn ramps(&self, scene: &Scene) -> Ramps {
-        Ramps::new(
-            scene,
-            &self.platform.limits,
-            self.settings.rho_max,
-            self.settings.period_s,
-        )
-    }
-
-    fn stop_command(&self, scene: &Scene, start: Twist) -> Twist {
-        self.ramps(scene).stop(start)
+        self.scene(state).ramps.stop(state.twist)
     }
 
     fn fail_safe(&mut self, now_s: f64, reason: Reason) -> Decision {
@@ -329,11 +317,21 @@ impl<M: MotionModel> Monitor<M> {
         let attitude: &Attitude = &state.attitude;
         let (sa, ca) = (sin(attitude.slope_rad), cos(attitude.slope_rad));
         let l = &self.platform.limits;
+        let heading = attitude.heading_from_fall_line_rad;
+        let ramps = Ramps::new(
+            &self.index,
+            l,
+            G_MPS2 * sa * cos(heading),
+            ca,
+            self.settings.rho_max,
+            self.settings.period_s,
+        );
         let mut scene = Scene {
+            ramps,
             index: self.index,
             cos_slope: ca,
             lateral_gravity_mps2: G_MPS2 * sa,
-            heading_rad: attitude.heading_from_fall_line_rad,
+            heading_rad: heading,
             brake_decel_mps2: brake_decel_on_slope(
                 l.brake_decel_mps2,
                 self.settings.terrain_friction,
@@ -359,15 +357,9 @@ impl<M: MotionModel> Monitor<M> {
                 scene.load_bias_mps2 = (missed.max(0.0), (-missed).max(0.0));
             }
         }
-        // A (0, 0) command brakes at the platform's acceleration limit. Where
-        // the end index cannot take that (moving forward, braking loads the
-        // front; reversing, the rear), the stop is ramped at the end-safe
-        // rate instead, and no slower than a tenth of the guaranteed rate:
-        // where even that is too much the tube reports the end index, the
-        // state is unsafe, and stopping slowly is still the best available.
-        // By direction, since the speed may change sign within the horizon;
-        // the slowest stop (for the stopping time) is the gentler ramp.
-        let ramps = self.ramps(&scene);
+        // The stop's rates (`Ramps::stop_rate_mps2`) by direction, since the
+        // speed may change sign within the horizon; the slowest stop (for
+        // the stopping time) is the gentler ramp.
         let fwd = ramps.stop_rate_mps2(1.0);
         let rev = ramps.stop_rate_mps2(-1.0);
         scene.brake_decel_max_mps2 = fwd.unwrap_or(l.accel_max_mps2);
@@ -431,7 +423,7 @@ impl<M: MotionModel> Monitor<M> {
         );
         // The platform only ever receives shaped commands (or the controlled
         // stop), so its mean acceleration stays within the end-safe limits.
-        let (dec, acc) = self.ramps(scene).allowed_mps2();
+        let (dec, acc) = scene.ramps.allowed_mps2();
         let accel = Interval { lo: -dec, hi: acc };
         let mut tube = Tube::start(
             scene,
@@ -476,9 +468,9 @@ impl<M: MotionModel> Monitor<M> {
         let (index_now, index_now_side) = scene.index_now(state.twist.v_mps, state.twist.w_radps);
         // The command the platform would get if the check passes it: its
         // speed change limited to the end-safe acceleration.
-        let cmd = self.ramps(scene).shape(state.twist, proposed);
+        let cmd = scene.ramps.shape(state.twist, proposed);
         let shaped = cmd != proposed;
-        let stop = self.stop_command(scene, state.twist);
+        let stop = scene.ramps.stop(state.twist);
         let cand = self.command_tube(scene, state.twist, cmd);
         let cand_ok = cand.ok(rho_max);
         // Safeable needs the envelope; the candidate check guards against a

@@ -13,7 +13,7 @@
 use crate::kinematics::Twist;
 use crate::math::approach;
 use crate::platform::Limits;
-use crate::reach::Scene;
+use crate::rollover::RolloverIndex;
 
 /// The fraction of ρ_max the ramps aim at.
 pub const END_RAMP_FRACTION: f64 = 0.9;
@@ -38,13 +38,22 @@ pub(crate) struct Ramps {
 }
 
 impl Ramps {
-    /// The ramps at `scene` for a platform with `limits`, decided every
+    /// The ramps for a platform with `index` and `limits` on a slope with
+    /// `cos_slope` and the downhill pull along the body
+    /// `longitudinal_gravity_mps2` (g·sin α·cos δ), decided every
     /// `period_s`, under the limit `rho_max`.
-    pub fn new(scene: &Scene, limits: &Limits, rho_max: f64, period_s: f64) -> Self {
-        let (lo, hi) = scene.index.end_accel_limits_mps2(
+    pub fn new(
+        index: &RolloverIndex,
+        limits: &Limits,
+        longitudinal_gravity_mps2: f64,
+        cos_slope: f64,
+        rho_max: f64,
+        period_s: f64,
+    ) -> Self {
+        let (lo, hi) = index.end_accel_limits_mps2(
             END_RAMP_FRACTION * rho_max,
-            scene.longitudinal_gravity_mps2(),
-            scene.cos_slope,
+            longitudinal_gravity_mps2,
+            cos_slope,
         );
         let a = limits.accel_max_mps2;
         Self {

@@ -21,6 +21,7 @@
 //! commands as a ramp (the controlled stop), so it is known.
 
 use crate::math::{Interval, G_MPS2};
+use crate::ramp::Ramps;
 use crate::rollover::{Loads, RolloverIndex, Side};
 
 /// Segments of the braking phase.
@@ -52,6 +53,8 @@ pub(crate) struct Scene {
     /// Measured lateral load the model misses, toward the right and toward
     /// the left (each ≥ 0), m/s²: added to every lateral load.
     pub load_bias_mps2: (f64, f64),
+    /// The end-safe speed ramps here (the controlled stop, shaped steps).
+    pub ramps: Ramps,
 }
 
 impl Scene {
@@ -73,11 +76,6 @@ impl Scene {
                 self.cos_slope,
             )
             .peak()
-    }
-
-    /// The downhill pull along the body now, g·sin α·cos δ, m/s².
-    pub fn longitudinal_gravity_mps2(&self) -> f64 {
-        self.lateral_gravity_mps2 * crate::math::cos(self.heading_rad)
     }
 }
 
@@ -243,8 +241,11 @@ mod tests {
     fn scene(slope_deg: f64, heading_deg: f64) -> Scene {
         let p = husky();
         let a = slope_deg.to_radians();
+        let index = RolloverIndex::new(&p, IndexForm::PerSide);
+        let pull = G_MPS2 * libm::sin(a) * libm::cos(heading_deg.to_radians());
         Scene {
-            index: RolloverIndex::new(&p, IndexForm::PerSide),
+            ramps: Ramps::new(&index, &p.limits, pull, libm::cos(a), 0.8, 0.02),
+            index,
             cos_slope: libm::cos(a),
             lateral_gravity_mps2: G_MPS2 * libm::sin(a),
             heading_rad: heading_deg.to_radians(),

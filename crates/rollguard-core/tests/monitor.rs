@@ -23,6 +23,18 @@ fn jackal(mode: Mode) -> Monitor {
     .unwrap()
 }
 
+/// A brake-mode Jackal whose terrain guarantees friction `mu`.
+fn jackal_on_grip(mu: f64) -> Monitor {
+    Monitor::new(
+        presets::jackal(),
+        Settings {
+            terrain_friction: mu,
+            ..Settings::default()
+        },
+    )
+    .unwrap()
+}
+
 /// The aggressive Jackal case of the crate docs: critical, the command fails.
 fn risky(t: f64) -> (MeasuredState, Twist) {
     (state(40.0, 90.0, 1.0, 2.5, t), Twist::new(1.0, 3.6))
@@ -113,14 +125,7 @@ fn slope_steeper_than_friction_allows_is_unsafe() {
         (Class::Unsafe, Action::Brake, Reason::CannotStopOnSlope)
     );
     // With a grippier terrain guarantee it is fine.
-    let mut m = Monitor::new(
-        presets::jackal(),
-        Settings {
-            terrain_friction: 1.5,
-            ..Settings::default()
-        },
-    )
-    .unwrap();
+    let mut m = jackal_on_grip(1.5);
     let d = m.step(0.0, &state(46.0, 90.0, 0.3, 0.0, 0.0), Twist::new(0.3, 0.0));
     assert_eq!(d.action, Action::Pass, "{d:?}");
 }
@@ -128,14 +133,7 @@ fn slope_steeper_than_friction_allows_is_unsafe() {
 #[test]
 fn facing_downhill_past_the_pitch_over_angle_is_unsafe_on_any_grip() {
     // The Jackal pitches over its front axle at atan(0.131/0.1271) = 45.9°.
-    let mut m = Monitor::new(
-        presets::jackal(),
-        Settings {
-            terrain_friction: 1.5,
-            ..Settings::default()
-        },
-    )
-    .unwrap();
+    let mut m = jackal_on_grip(1.5);
     let d = m.step(0.0, &state(46.0, 0.0, 0.0, 0.0, 0.0), Twist::ZERO);
     assert_eq!(
         (d.class, d.peak_side),
@@ -160,14 +158,7 @@ fn speed_steps_are_limited_to_the_end_safe_acceleration() {
     // 0.72·9.80665·0.866025·0.131/0.1271 − 9.80665·0.5 = 1.39912 m/s², not
     // the platform's 20 (nor its 3.0 guaranteed brake): 1 − 0.0279824 m/s
     // after one period.
-    let mut m = Monitor::new(
-        presets::jackal(),
-        Settings {
-            terrain_friction: 1.5,
-            ..Settings::default()
-        },
-    )
-    .unwrap();
+    let mut m = jackal_on_grip(1.5);
     let s = state(30.0, 0.0, 1.0, 0.0, 0.0);
     let stop = m.controlled_stop(&s);
     assert!((stop.v_mps - (1.0 - 0.0279824)).abs() < 1e-6, "{stop:?}");

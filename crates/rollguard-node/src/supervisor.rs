@@ -320,6 +320,11 @@ impl Supervisor {
         })
     }
 
+    /// The monitor's clock at a monotonic time: seconds since the epoch.
+    fn monitor_time_s(&self, mono_ns: i64) -> f64 {
+        (mono_ns - self.epoch_ns) as f64 * 1e-9
+    }
+
     /// The platform's speed and turn-rate limits, m/s and rad/s.
     fn limits(&self) -> (f64, f64) {
         let l = &self.monitor.platform().limits;
@@ -465,7 +470,7 @@ impl Supervisor {
             return;
         }
         let a = &imu.linear_acceleration;
-        let t_s = (arrival_ns - self.epoch_ns) as f64 * 1e-9;
+        let t_s = self.monitor_time_s(arrival_ns);
         self.monitor.observe_specific_force(t_s, [a.x, a.y, a.z]);
     }
 
@@ -487,7 +492,7 @@ impl Supervisor {
 
     /// One decision at `now`.
     pub fn tick(&mut self, now: Now) -> Tick {
-        let now_s = (now.mono_ns - self.epoch_ns) as f64 * 1e-9;
+        let now_s = self.monitor_time_s(now.mono_ns);
         let mut fault = None;
         let proposed = if self.command_rejected {
             fault = Some(InputFault::RejectedCommand);
