@@ -285,11 +285,15 @@ def twist_type_passes_through(binary: str) -> float:
                 fail(f"Twist node changed a flat-ground command: {s}")
         return got[0][0] - t0
     finally:
+        # The second node's own account (its topics, its exit), so a failed
+        # discovery here says which side went quiet.
         node.send_signal(signal.SIGINT)
         try:
-            node.communicate(timeout=10)
+            _, err = node.communicate(timeout=10)
         except subprocess.TimeoutExpired:
             node.kill()
+            _, err = node.communicate()
+        sys.stderr.write(err[-2000:])
 
 
 def main() -> int:
