@@ -29,8 +29,8 @@ pub use monitor_file::{
     parse_monitor_file, parse_settings, MonitorFile, RawMonitor, RawMonitorFile,
 };
 pub use node_file::{
-    CommandType, FailurePolicy, NodeSettings, RawCommandType, RawFailurePolicy, RawNode,
-    RawTimeouts, RawTopics, Timeouts, Topics,
+    CommandType, FailurePolicy, IdlePolicy, ImuMount, NodeSettings, RawCommandType,
+    RawFailurePolicy, RawIdlePolicy, RawImu, RawNode, RawTimeouts, RawTopics, Timeouts, Topics,
 };
 pub use platform_file::{parse_platform, RawPlatformFile};
 
@@ -42,6 +42,10 @@ use rollguard_core::{InvalidParam, Payload, Platform, Settings};
 /// `--platform husky` works from any directory.
 pub const BUILTIN_PLATFORMS: &[(&str, &str)] = &[
     ("husky", include_str!("../../../platforms/husky.toml")),
+    (
+        "husky-a200-ros2",
+        include_str!("../../../platforms/husky-a200-ros2.toml"),
+    ),
     (
         "husky-gazebo",
         include_str!("../../../platforms/husky-gazebo.toml"),

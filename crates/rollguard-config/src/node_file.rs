@@ -20,12 +20,28 @@ pub struct RawNode {
     pub domain_id: Option<u16>,
     pub rate_hz: Option<f64>,
     pub command_type: Option<RawCommandType>,
+    pub cmd_in_type: Option<RawCommandType>,
+    pub cmd_out_type: Option<RawCommandType>,
     pub on_failure: Option<RawFailurePolicy>,
+    pub on_idle: Option<RawIdlePolicy>,
+    pub idle_zero_s: Option<f64>,
+    pub use_sim_time: Option<bool>,
     pub interfaces: Option<Vec<String>>,
     #[serde(default)]
     pub topics: RawTopics,
     #[serde(default)]
     pub timeouts: RawTimeouts,
+    #[serde(default)]
+    pub imu: RawImu,
+}
+
+/// `[node.imu]`.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+#[allow(missing_docs)]
+pub struct RawImu {
+    pub frame_id: Option<String>,
+    pub mount_rpy_deg: Option<[f64; 3]>,
 }
 
 /// `[node.topics]`.
@@ -69,7 +85,30 @@ pub enum RawFailurePolicy {
     StopPublishing,
 }
 
-/// The message type of `cmd_vel_in` and `cmd_vel_out`.
+/// `on_idle = "silent" | "publish-zero"`.
+#[derive(Clone, Copy, Debug, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+#[allow(missing_docs)]
+pub enum RawIdlePolicy {
+    Silent,
+    PublishZero,
+}
+
+/// What the node publishes while the command source is idle (no command
+/// yet, or the last one older than `timeouts.cmd_s`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum IdlePolicy {
+    /// Finish the controlled stop, publish zero for `idle_zero_s`, then
+    /// nothing until a fresh command arrives — as a command source that
+    /// stops does, so a twist_mux downstream falls through to its other
+    /// inputs after its own timeout and no second publisher is fought.
+    Silent,
+    /// A command every tick, zero once stopped (a heartbeat for pipelines
+    /// that want one; it masks every lower-priority twist_mux input).
+    PublishZero,
+}
+
+/// The message type of `cmd_vel_in` or `cmd_vel_out`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum CommandType {
     /// `geometry_msgs/msg/TwistStamped` (the default; ROS 2 Jazzy's nav2
@@ -108,6 +147,20 @@ pub struct Topics {
     pub state: String,
 }
 
+/// How the IMU sits on the body.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ImuMount {
+    /// The `header.frame_id` the IMU's messages are expected to carry
+    /// (`base_link`, or the frame whose mounting `rpy_rad` gives);
+    /// a message in another frame is used but reported in diagnostics.
+    /// Empty: no check.
+    pub frame_id: String,
+    /// The IMU frame's orientation in the body frame (`base_link`), roll,
+    /// pitch, yaw (rad, fixed axes x-y-z as in a URDF joint's `rpy`): the
+    /// rotation of the `base_link` → IMU-frame transform.
+    pub rpy_rad: [f64; 3],
+}
+
 /// Input age limits, s; `None` disables a check (the file's 0).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Timeouts {
@@ -130,10 +183,22 @@ pub struct NodeSettings {
     pub domain_id: Option<u16>,
     /// Timer rate, Hz.
     pub rate_hz: f64,
-    /// Command message type (in and out).
-    pub command_type: CommandType,
+    /// Message type of `cmd_vel_in`.
+    pub cmd_in_type: CommandType,
+    /// Message type of `cmd_vel_out`.
+    pub cmd_out_type: CommandType,
     /// What to publish when an input fails.
     pub on_failure: FailurePolicy,
+    /// What to publish while the command source is idle.
+    pub on_idle: IdlePolicy,
+    /// How long, s, zero goes on being published once the stop is done and
+    /// the source idle (under [`IdlePolicy::Silent`]), in [0, 10].
+    pub idle_zero_s: f64,
+    /// ROS time from `/clock` (rosgraph_msgs/Clock) instead of the system
+    /// clock, for every age and tick, as `use_sim_time` does in rclcpp.
+    pub use_sim_time: bool,
+    /// The IMU's frame and mounting.
+    pub imu: ImuMount,
     /// Network interfaces DDS may use; empty means all.
     pub interfaces: Vec<String>,
     /// Topic names.
@@ -149,15 +214,23 @@ impl Default for NodeSettings {
             namespace: "/".into(),
             domain_id: None,
             rate_hz: 50.0,
-            command_type: CommandType::TwistStamped,
+            cmd_in_type: CommandType::TwistStamped,
+            cmd_out_type: CommandType::TwistStamped,
             on_failure: FailurePolicy::PublishZero,
+            on_idle: IdlePolicy::Silent,
+            idle_zero_s: 0.1,
+            use_sim_time: false,
+            imu: ImuMount {
+                frame_id: String::new(),
+                rpy_rad: [0.0; 3],
+            },
             interfaces: Vec::new(),
             topics: Topics {
                 cmd_in: "cmd_vel_in".into(),
                 cmd_out: "cmd_vel_out".into(),
                 odom: "odom".into(),
                 imu: "imu".into(),
-                diagnostics: "/diagnostics".into(),
+                diagnostics: "diagnostics".into(),
                 state: "rollguard/state".into(),
             },
             timeouts: Timeouts {
@@ -329,19 +402,69 @@ impl RawNode {
             )?,
             imu_s: timeout(self.timeouts.imu_s, d.timeouts.imu_s, "node.timeouts.imu_s")?,
         };
+        let idle_zero_s = self.idle_zero_s.unwrap_or(d.idle_zero_s);
+        if !(idle_zero_s.is_finite() && (0.0..=10.0).contains(&idle_zero_s)) {
+            return Err(number_error(
+                source_name,
+                "node.idle_zero_s",
+                "a duration in [0, 10] s",
+                idle_zero_s,
+            ));
+        }
+        let frame_id = self.imu.frame_id.unwrap_or(d.imu.frame_id);
+        if !frame_id.is_empty() && !valid_ros_name(&frame_id, false) {
+            return Err(text_error(
+                source_name,
+                "node.imu.frame_id",
+                "a frame name such as `base_link` or `imu_0_link` (or empty: no check)",
+                &frame_id,
+            ));
+        }
+        let mut rpy_rad = [0.0; 3];
+        for (i, deg) in self
+            .imu
+            .mount_rpy_deg
+            .unwrap_or([0.0; 3])
+            .into_iter()
+            .enumerate()
+        {
+            if !(deg.is_finite() && (-360.0..=360.0).contains(&deg)) {
+                return Err(number_error(
+                    source_name,
+                    [
+                        "node.imu.mount_rpy_deg[0] (roll)",
+                        "node.imu.mount_rpy_deg[1] (pitch)",
+                        "node.imu.mount_rpy_deg[2] (yaw)",
+                    ][i],
+                    "an angle in [-360, 360] deg",
+                    deg,
+                ));
+            }
+            rpy_rad[i] = deg.to_radians();
+        }
+        let kind = |t: RawCommandType| match t {
+            RawCommandType::TwistStamped => CommandType::TwistStamped,
+            RawCommandType::Twist => CommandType::Twist,
+        };
+        let both = self.command_type.map_or(CommandType::TwistStamped, kind);
         Ok(NodeSettings {
             name,
             namespace,
             domain_id: self.domain_id,
             rate_hz,
-            command_type: match self.command_type {
-                None | Some(RawCommandType::TwistStamped) => CommandType::TwistStamped,
-                Some(RawCommandType::Twist) => CommandType::Twist,
-            },
+            cmd_in_type: self.cmd_in_type.map_or(both, kind),
+            cmd_out_type: self.cmd_out_type.map_or(both, kind),
             on_failure: match self.on_failure {
                 None | Some(RawFailurePolicy::PublishZero) => FailurePolicy::PublishZero,
                 Some(RawFailurePolicy::StopPublishing) => FailurePolicy::StopPublishing,
             },
+            on_idle: match self.on_idle {
+                None | Some(RawIdlePolicy::Silent) => IdlePolicy::Silent,
+                Some(RawIdlePolicy::PublishZero) => IdlePolicy::PublishZero,
+            },
+            idle_zero_s,
+            use_sim_time: self.use_sim_time.unwrap_or(d.use_sim_time),
+            imu: ImuMount { frame_id, rpy_rad },
             interfaces,
             topics,
             timeouts,
@@ -390,6 +513,48 @@ mod tests {
             e.contains("node.timeouts.odom_s") && e.contains("-1"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn command_type_sets_both_ends_and_each_end_can_differ() {
+        let raw = RawNode {
+            command_type: Some(RawCommandType::Twist),
+            cmd_out_type: Some(RawCommandType::TwistStamped),
+            ..RawNode::default()
+        };
+        let s = raw.into_settings("t").unwrap();
+        assert_eq!(s.cmd_in_type, CommandType::Twist);
+        assert_eq!(s.cmd_out_type, CommandType::TwistStamped);
+    }
+
+    #[test]
+    fn imu_mount_is_read_in_degrees_and_bad_angles_name_their_axis() {
+        let raw = RawNode {
+            imu: RawImu {
+                frame_id: Some("imu_0_link".into()),
+                mount_rpy_deg: Some([180.0, 0.0, 90.0]),
+            },
+            ..RawNode::default()
+        };
+        let s = raw.into_settings("t").unwrap();
+        assert_eq!(s.imu.frame_id, "imu_0_link");
+        assert!((s.imu.rpy_rad[0] - std::f64::consts::PI).abs() < 1e-12);
+        assert!((s.imu.rpy_rad[2] - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+        let raw = RawNode {
+            imu: RawImu {
+                frame_id: None,
+                mount_rpy_deg: Some([0.0, f64::NAN, 0.0]),
+            },
+            ..RawNode::default()
+        };
+        let e = raw.into_settings("t").unwrap_err().to_string();
+        assert!(e.contains("node.imu.mount_rpy_deg[1] (pitch)"), "{e}");
+        let raw = RawNode {
+            idle_zero_s: Some(-0.1),
+            ..RawNode::default()
+        };
+        let e = raw.into_settings("t").unwrap_err().to_string();
+        assert!(e.contains("node.idle_zero_s") && e.contains("-0.1"), "{e}");
     }
 
     #[test]

@@ -163,11 +163,30 @@ fn bad_monitor_values_fail_before_anything_runs() {
 }
 
 #[test]
-fn shipped_husky_node_config_is_valid() {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../config/husky-node.toml");
-    let f = rollguard_config::load_monitor_file(std::path::Path::new(path)).unwrap();
-    assert_eq!(f.node.namespace, "/a200_0000");
-    assert_eq!(f.node.command_type, rollguard_config::CommandType::Twist);
+fn the_clearpath_configs_give_each_distro_its_command_types_and_a_namespaced_pipeline() {
+    let load = |distro: &str| {
+        let path = format!(
+            "{}/../../config/husky-a200-{distro}.toml",
+            env!("CARGO_MANIFEST_DIR")
+        );
+        rollguard_config::load_monitor_file(std::path::Path::new(&path)).unwrap()
+    };
+    use rollguard_config::{CommandType, IdlePolicy};
+    for (distro, kind) in [
+        ("humble", CommandType::Twist),
+        ("jazzy", CommandType::TwistStamped),
+    ] {
+        let f = load(distro);
+        let n = &f.node;
+        assert_eq!(n.namespace, "/a200_0000", "{distro}");
+        assert_eq!((n.cmd_in_type, n.cmd_out_type), (kind, kind), "{distro}");
+        // twist_mux's `external` input, relative: /a200_0000/cmd_vel.
+        assert_eq!(n.topics.cmd_out, "cmd_vel", "{distro}");
+        // Clearpath's aggregator listens on the namespaced topic.
+        assert_eq!(n.topics.diagnostics, "diagnostics", "{distro}");
+        assert_eq!(n.on_idle, IdlePolicy::Silent, "{distro}");
+        assert_eq!(n.imu.frame_id, "imu_0_link", "{distro}");
+    }
 }
 
 #[test]
@@ -363,4 +382,29 @@ fn config_files_are_read_with_a_size_limit() {
             .to_string();
         assert!(e.contains("/dev/zero") && e.contains("at least"), "{e}");
     }
+}
+
+#[test]
+fn the_ros2_husky_preset_assumes_no_more_than_the_ros2_controller_gives() {
+    // clearpath_common a200 control.yaml (Humble and Jazzy): 1.0 m/s,
+    // 1.0 rad/s, 1.0 m/s^2, 1.0 rad/s^2; the same robot as `husky` otherwise.
+    let ros2 = load_platform("husky-a200-ros2").unwrap().platform;
+    let ros1 = load_platform("husky").unwrap().platform;
+    let l = &ros2.limits;
+    assert_eq!(
+        (
+            l.v_max_mps,
+            l.w_max_radps,
+            l.accel_max_mps2,
+            l.yaw_accel_max_radps2
+        ),
+        (1.0, 1.0, 1.0, 1.0)
+    );
+    assert!(l.brake_decel_mps2 <= l.accel_max_mps2);
+    assert!(l.yaw_brake_decel_radps2 <= l.yaw_accel_max_radps2);
+    assert_eq!(ros2.geometry, ros1.geometry);
+    assert_eq!(ros2.mass, ros1.mass);
+    assert_eq!(ros2.kinematics, ros1.kinematics);
+    // ROS 1 husky_control's 3 m/s^2 is not what the ROS 2 robot can brake.
+    assert_eq!(ros1.limits.accel_max_mps2, 3.0);
 }

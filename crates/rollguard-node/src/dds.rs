@@ -316,6 +316,23 @@ fn diagnostics_msg(
         kv("limit_scale", format!("{:.3}", d.limit_scale)),
         kv("reason_code", tick.reason_code().into()),
         kv("reason", tick.reason_text()),
+        kv(
+            "cmd_out",
+            match (tick.publish, tick.fault) {
+                (Some(_), _) => "publishing".into(),
+                (
+                    None,
+                    Some(
+                        crate::supervisor::InputFault::Missing(Input::Command)
+                        | crate::supervisor::InputFault::Stale {
+                            input: Input::Command,
+                            ..
+                        },
+                    ),
+                ) => "silent: the command source is idle and the stop is done".into(),
+                (None, _) => "silent: on_failure = \"stop-publishing\"".into(),
+            },
+        ),
     ];
     for (name, counts) in [
         ("command", c.command),
@@ -335,6 +352,16 @@ fn diagnostics_msg(
     values.push(kv("missed_ticks", out.missed_ticks.to_string()));
     if let Some(r) = sup.last_rejection() {
         values.push(kv("last_rejection", r.to_string()));
+    }
+    if let Some((seen, expected)) = sup.unexpected_imu_frame() {
+        values.push(kv(
+            "imu_frame",
+            format!(
+                "imu messages are in frame `{seen}`, [node.imu] frame_id is `{expected}`: \
+                 the attitude is only right if [node.imu] mount_rpy_deg is the \
+                 base_link -> {seen} rotation"
+            ),
+        ));
     }
     DiagnosticArray {
         header: Header {
@@ -381,7 +408,7 @@ pub fn run(
         .map_err(dds("node"))?;
     let t = &node_settings.topics;
     let (qos, sensor) = (default_qos(), sensor_qos());
-    let cmd_sub = match node_settings.command_type {
+    let cmd_sub = match node_settings.cmd_in_type {
         CommandType::TwistStamped => CmdSub::Stamped(subscribe(
             &mut node,
             &t.cmd_in,
@@ -397,7 +424,7 @@ pub fn run(
             &qos,
         )?),
     };
-    let cmd_pub = match node_settings.command_type {
+    let cmd_pub = match node_settings.cmd_out_type {
         CommandType::TwistStamped => CmdPub::Stamped(advertise(
             &mut node,
             &t.cmd_out,
@@ -490,12 +517,7 @@ pub fn run(
             let _ = s.on_odometry_at(arrival(), stamp_of(m.header.stamp), &m.twist.twist);
         });
         drain(&imu_sub, &mut sup, Input::Imu, CAP, |s, m| {
-            let at = arrival();
-            if s.on_imu_at(at, stamp_of(m.header.stamp), &m.orientation)
-                .is_ok()
-            {
-                let _ = s.on_specific_force(at.mono_ns, &m);
-            }
+            let _ = s.on_imu_message_at(arrival(), stamp_of(m.header.stamp), &m);
         });
         let new_cmds = match &cmd_sub {
             CmdSub::Stamped(sub) => drain(sub, &mut sup, Input::Command, CAP, |s, m| {
@@ -536,7 +558,13 @@ pub fn run(
                     .publish(TwistStamped {
                         header: Header {
                             stamp,
-                            frame_id: last_frame.clone(),
+                            // The command's own frame; a Twist has none,
+                            // and commands are in the body frame (REP-105).
+                            frame_id: if last_frame.is_empty() {
+                                "base_link".into()
+                            } else {
+                                last_frame.clone()
+                            },
                         },
                         twist,
                     })

@@ -319,12 +319,7 @@ pub fn replay(
             } else if m.topic == topics[2] {
                 match decode_cdr::<Imu>(&m.data) {
                     Some(imu) => {
-                        if sup
-                            .on_imu(t, stamp(imu.header.stamp), &imu.orientation)
-                            .is_ok()
-                        {
-                            let _ = sup.on_specific_force(t, &imu);
-                        }
+                        let _ = sup.on_imu_message(t, stamp(imu.header.stamp), &imu);
                     }
                     None => sup.count_malformed(Input::Imu),
                 }

@@ -10,7 +10,7 @@
 //! system-clock step (NTP, chrony at boot) then cannot freeze the monitor or
 //! make old messages look fresh. Replay uses the bag's log time for both.
 
-use rollguard_config::{FailurePolicy, NodeSettings, Timeouts};
+use rollguard_config::{FailurePolicy, IdlePolicy, NodeSettings, Timeouts};
 use rollguard_core::monitor::SPECIFIC_FORCE_MAX_MPS2;
 use rollguard_core::{
     Attitude, Decision, MeasuredState, Monitor, Platform, Reason, Settings, SetupError, Twist,
@@ -77,12 +77,21 @@ pub enum Rejection {
         /// The bound.
         limit: f64,
     },
-    /// The IMU orientation is not a unit quaternion (all zeros means the IMU
-    /// gives no orientation, REP-145).
+    /// The IMU orientation is not a unit quaternion.
     #[error("imu orientation has norm {norm:.3}, expected 1")]
     NotUnitQuaternion {
         /// Its norm.
         norm: f64,
+    },
+    /// The IMU gives no orientation: `orientation_covariance[0]` is −1
+    /// (REP-145) or the quaternion is all zeros, as raw IMU drivers publish.
+    /// The monitor needs the attitude: run an orientation filter
+    /// (imu_filter_madgwick, as Clearpath does for its other platforms) and
+    /// point `[node.topics] imu` at its output.
+    #[error("imu publishes no orientation ({why}); rollguard needs the attitude: run an orientation filter such as imu_filter_madgwick and subscribe to its output")]
+    NoOrientation {
+        /// What said so.
+        why: &'static str,
     },
     /// The message repeats the stamp of the one held: a duplicate, or a
     /// publisher stuck on one stamp. Ignored (counted as `ignored`), so it
@@ -149,6 +158,10 @@ impl std::fmt::Display for InputFault {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             InputFault::Missing(Input::Command) => f.write_str("no command received yet; stop"),
+            InputFault::Missing(Input::Imu) => f.write_str(
+                "no valid imu message yet; fail-safe brake (a stock Husky A200 has no IMU: \
+                 add one in robot.yaml, or check [node.topics] imu)",
+            ),
             InputFault::Missing(i) => write!(f, "no {} received yet; fail-safe brake", i.as_str()),
             InputFault::Stale {
                 input: Input::Command,
@@ -222,7 +235,8 @@ pub struct Tick {
     /// Which input failed, if one did.
     pub fault: Option<InputFault>,
     /// What to publish on `cmd_vel_out`; `None` under `stop-publishing`
-    /// while an input has failed.
+    /// while an input has failed, and under `on_idle = "silent"` once the
+    /// command source is idle and the stop done.
     pub publish: Option<Twist>,
     /// Diagnostic level.
     pub level: Level,
@@ -285,11 +299,53 @@ impl<T> Latest<T> {
     }
 }
 
+/// Hamilton product `a ⊗ b` of quaternions stored `[x, y, z, w]`.
+fn quat_mul(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
+    let [ax, ay, az, aw] = a;
+    let [bx, by, bz, bw] = b;
+    [
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+        aw * bw - ax * bx - ay * by - az * bz,
+    ]
+}
+
+/// The rotation of roll, pitch, yaw about the fixed x, y, z axes (a URDF
+/// joint's `rpy`, tf's `setRPY`): `q = q_z(yaw) ⊗ q_y(pitch) ⊗ q_x(roll)`.
+fn quat_from_rpy([roll, pitch, yaw]: [f64; 3]) -> [f64; 4] {
+    let (sr, cr) = (roll / 2.0).sin_cos();
+    let (sp, cp) = (pitch / 2.0).sin_cos();
+    let (sy, cy) = (yaw / 2.0).sin_cos();
+    quat_mul(
+        [0.0, 0.0, sy, cy],
+        quat_mul([0.0, sp, 0.0, cp], [sr, 0.0, 0.0, cr]),
+    )
+}
+
+/// `v` rotated by the unit quaternion `q`: `q ⊗ v ⊗ q*`.
+fn rotate(q: [f64; 4], v: [f64; 3]) -> [f64; 3] {
+    let conj = [-q[0], -q[1], -q[2], q[3]];
+    let r = quat_mul(quat_mul(q, [v[0], v[1], v[2], 0.0]), conj);
+    [r[0], r[1], r[2]]
+}
+
 /// The node's logic without the transport.
 pub struct Supervisor {
     monitor: Monitor,
     timeouts: Timeouts,
     on_failure: FailurePolicy,
+    on_idle: IdlePolicy,
+    idle_zero_ns: i64,
+    /// Since when (monotonic ns) the output has been zero with the command
+    /// source idle.
+    idle_zero_since_ns: Option<i64>,
+    /// `base_link` → IMU frame rotation, `[x, y, z, w]`; identity when the
+    /// IMU is aligned with the body.
+    imu_mount: [f64; 4],
+    imu_frame: String,
+    /// The last IMU frame seen that is not the expected one.
+    imu_frame_seen: Option<String>,
     epoch_ns: i64,
     command: Option<Latest<Twist>>,
     command_rejected: bool,
@@ -341,6 +397,12 @@ impl Supervisor {
             monitor: Monitor::new(platform, settings)?,
             timeouts: node.timeouts,
             on_failure: node.on_failure,
+            on_idle: node.on_idle,
+            idle_zero_ns: (node.idle_zero_s * 1e9) as i64,
+            idle_zero_since_ns: None,
+            imu_mount: quat_from_rpy(node.imu.rpy_rad),
+            imu_frame: node.imu.frame_id.clone(),
+            imu_frame_seen: None,
             epoch_ns: start_ns,
             command: None,
             command_rejected: false,
@@ -370,6 +432,15 @@ impl Supervisor {
     /// The most recent rejection, for diagnostics.
     pub fn last_rejection(&self) -> Option<&Rejection> {
         self.last_rejection.as_ref()
+    }
+
+    /// An IMU frame other than `[node.imu] frame_id`, if one was seen: the
+    /// messages are used, rotated by the configured mount, and diagnostics
+    /// say so.
+    pub fn unexpected_imu_frame(&self) -> Option<(&str, &str)> {
+        self.imu_frame_seen
+            .as_deref()
+            .map(|seen| (seen, self.imu_frame.as_str()))
     }
 
     /// A message on `input` could not be decoded.
@@ -599,11 +670,22 @@ impl Supervisor {
         )
         .and_then(|_| {
             let norm = (q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w).sqrt();
+            if norm < 0.5 {
+                return Err(Rejection::NoOrientation {
+                    why: "a zero quaternion",
+                });
+            }
             if (norm - 1.0).abs() > QUATERNION_NORM_TOLERANCE {
                 return Err(Rejection::NotUnitQuaternion { norm });
             }
-            Attitude::from_quaternion(q.x / norm, q.y / norm, q.z / norm, q.w / norm)
-                .map_err(|_| Rejection::NotUnitQuaternion { norm })
+            // The IMU frame's orientation in the world, then the body's:
+            // q_world_body = q_world_imu ⊗ q_body_imu*.
+            let m = self.imu_mount;
+            let [x, y, z, w] = quat_mul(
+                [q.x / norm, q.y / norm, q.z / norm, q.w / norm],
+                [-m[0], -m[1], -m[2], m[3]],
+            );
+            Attitude::from_quaternion(x, y, z, w).map_err(|_| Rejection::NotUnitQuaternion { norm })
         });
         if r.is_ok() {
             let order = Self::stamp_order(
@@ -626,6 +708,52 @@ impl Supervisor {
         Ok(())
     }
 
+    /// [`Self::on_imu_message_at`] on a single clock (replay's log time).
+    pub fn on_imu_message(
+        &mut self,
+        arrival_ns: i64,
+        stamp_ns: Option<i64>,
+        imu: &crate::msgs::Imu,
+    ) -> Result<(), Rejection> {
+        self.on_imu_message_at(Now::same(arrival_ns), stamp_ns, imu)
+    }
+
+    /// A whole IMU message, as the node and replay receive it: its frame is
+    /// checked against `[node.imu] frame_id` (another frame is used, rotated
+    /// by the configured mount, and reported), an orientation the message
+    /// says it lacks (`orientation_covariance[0]` = −1) is rejected, then
+    /// the orientation ([`Self::on_imu_at`]) and, when that is used, the
+    /// specific force ([`Self::on_specific_force`]).
+    pub fn on_imu_message_at(
+        &mut self,
+        arrival: Now,
+        stamp_ns: Option<i64>,
+        imu: &crate::msgs::Imu,
+    ) -> Result<(), Rejection> {
+        let frame = &imu.header.frame_id;
+        if !self.imu_frame.is_empty()
+            && *frame != self.imu_frame
+            && self.imu_frame_seen.as_deref() != Some(frame.as_str())
+        {
+            // Kept whole only when short: a name is for reading.
+            self.imu_frame_seen = Some(if frame.len() <= 128 {
+                frame.clone()
+            } else {
+                "(a frame name over 128 bytes)".into()
+            });
+        }
+        if imu.orientation_covariance[0] == -1.0 {
+            return self.accept(
+                Input::Imu,
+                Err(Rejection::NoOrientation {
+                    why: "orientation_covariance[0] = -1",
+                }),
+            );
+        }
+        self.on_imu_at(arrival, stamp_ns, &imu.orientation)?;
+        self.on_specific_force(arrival.mono_ns, imu)
+    }
+
     /// An IMU message's `linear_acceleration` (the specific force, gravity
     /// included, REP-145), for the monitor's measured-load observer. Skipped
     /// when the message says it carries none (`covariance[0]` = −1). A
@@ -643,7 +771,9 @@ impl Supervisor {
         }
         let a = &imu.linear_acceleration;
         let t_s = self.monitor_time_s(arrival_ns);
-        match self.monitor.observe_specific_force(t_s, [a.x, a.y, a.z]) {
+        // Measured in the IMU frame; the observer wants the body's.
+        let f_body = rotate(self.imu_mount, [a.x, a.y, a.z]);
+        match self.monitor.observe_specific_force(t_s, f_body) {
             Ok(()) => Ok(()),
             Err(reason) => {
                 let (field, value) = [
@@ -690,10 +820,30 @@ impl Supervisor {
         }
     }
 
+    /// Whether, under [`IdlePolicy::Silent`], the node has nothing more to
+    /// publish: the command source is idle (no command yet, or the last one
+    /// stale), the output is zero and has been for `idle_zero_s` (at once
+    /// when no command ever came: the node never moved the robot). Until
+    /// then the stop goes out, so a source that falls silent mid-drive
+    /// still gets its controlled stop.
+    fn idle_and_done(&mut self, command_idle: bool, out: Twist, mono_ns: i64) -> bool {
+        let stopped = out.v_mps.abs() < 1e-9 && out.w_radps.abs() < 1e-9;
+        if self.on_idle == IdlePolicy::PublishZero || !command_idle || !stopped {
+            self.idle_zero_since_ns = None;
+            return false;
+        }
+        if self.command.is_none() {
+            return true;
+        }
+        let since = *self.idle_zero_since_ns.get_or_insert(mono_ns);
+        mono_ns - since > self.idle_zero_ns
+    }
+
     /// One decision at `now`.
     pub fn tick(&mut self, now: Now) -> Tick {
         let now_s = self.monitor_time_s(now.mono_ns);
         let mut fault = None;
+        let mut command_idle = false;
         let proposed = if self.command_rejected {
             fault = Some(InputFault::RejectedCommand);
             Twist::ZERO
@@ -702,6 +852,7 @@ impl Supervisor {
                 Ok((c, _)) => c,
                 Err(f) => {
                     fault = Some(f);
+                    command_idle = true;
                     Twist::ZERO
                 }
             }
@@ -735,7 +886,8 @@ impl Supervisor {
         let publish = match (fault, self.on_failure) {
             (Some(_), FailurePolicy::StopPublishing) => None,
             _ => Some(decision.output),
-        };
+        }
+        .filter(|out| !self.idle_and_done(command_idle, *out, now.mono_ns));
         let level = match (&fault, decision.action) {
             (Some(InputFault::Missing(Input::Command)), _) => Level::Ok,
             (
@@ -960,6 +1112,197 @@ mod tests {
         assert_eq!(t.level, Level::Error);
     }
 
+    fn imu_msg(q: [f64; 4], f: [f64; 3], frame: &str) -> msgs::Imu {
+        msgs::Imu {
+            header: msgs::Header {
+                stamp: msgs::Time::default(),
+                frame_id: frame.into(),
+            },
+            orientation: msgs::Quaternion {
+                x: q[0],
+                y: q[1],
+                z: q[2],
+                w: q[3],
+            },
+            linear_acceleration: msgs::Vector3 {
+                x: f[0],
+                y: f[1],
+                z: f[2],
+            },
+            ..msgs::Imu::default()
+        }
+    }
+
+    fn sup_with(node: NodeSettings) -> Supervisor {
+        Supervisor::new(husky(), Settings::default(), &node, 0).unwrap()
+    }
+
+    #[test]
+    fn an_idle_command_source_gets_its_stop_then_silence_and_a_fresh_command_resumes() {
+        // Issue 15: zeros published for ever drown a twist_mux input and
+        // fight the joystick. Under on_idle = "silent" (the default) the
+        // node stops the robot, says zero for idle_zero_s (0.1 s), then
+        // nothing.
+        let mut s = sup(FailurePolicy::PublishZero);
+        feed(&mut s, 0, (0.5, 0.0), (0.5, 0.0), level_quat());
+        assert!(s.tick(Now::same(0)).publish.is_some());
+        let mut published = Vec::new();
+        for k in 1..=50 {
+            let t = k * 20 * MS;
+            s.on_odometry(t, Some(t), &msgs::Twist::planar(0.0, 0.0))
+                .unwrap();
+            s.on_imu(t, Some(t), &level_quat()).unwrap();
+            published.push((t, s.tick(Now::same(t)).publish));
+        }
+        // Fresh until 0.5 s, then the stale command's stop.
+        let first_zero = published
+            .iter()
+            .find(|(t, p)| *t > 500 * MS && *p == Some(Twist::ZERO))
+            .map(|(t, _)| *t)
+            .unwrap();
+        let last = published.iter().rev().find(|(_, p)| p.is_some()).unwrap().0;
+        assert!(
+            last >= first_zero + 100 * MS && last <= first_zero + 120 * MS,
+            "{last}"
+        );
+        assert!(published.iter().all(|(t, p)| *t <= last || p.is_none()));
+        // A fresh command: published again at once.
+        let t = 1_100 * MS;
+        feed(&mut s, t, (0.3, 0.0), (0.0, 0.0), level_quat());
+        assert!(s.tick(Now::same(t)).publish.is_some_and(|p| p.v_mps > 0.0));
+    }
+
+    #[test]
+    fn without_any_command_the_node_is_silent_unless_asked_for_zeros() {
+        // 250 zeros in 5 s with no inputs at all, before: now none.
+        let mut silent = sup(FailurePolicy::PublishZero);
+        let mut zeros = sup_with(NodeSettings {
+            on_idle: IdlePolicy::PublishZero,
+            ..NodeSettings::default()
+        });
+        for k in 0..250 {
+            let t = k * 20 * MS;
+            assert_eq!(silent.tick(Now::same(t)).publish, None);
+            assert_eq!(zeros.tick(Now::same(t)).publish, Some(Twist::ZERO));
+        }
+    }
+
+    #[test]
+    fn a_live_command_with_failed_measurements_still_gets_its_stop_published() {
+        // Silence is for an idle source only: a source still commanding
+        // while odometry has gone must see the stop on the wire.
+        let mut s = sup(FailurePolicy::PublishZero);
+        feed(&mut s, 0, (0.5, 0.0), (0.5, 0.0), level_quat());
+        for k in 1..=40 {
+            let t = k * 20 * MS;
+            s.on_command(t, Some(t), &msgs::Twist::planar(0.5, 0.0))
+                .unwrap();
+            let tick = s.tick(Now::same(t));
+            if t > 300 * MS {
+                assert_eq!(tick.reason_code(), "stale_odometry");
+                assert!(tick.publish.is_some(), "silent at {t}");
+            }
+        }
+    }
+
+    #[test]
+    fn an_imu_mounted_on_its_side_reads_the_body_attitude_once_its_mount_is_configured() {
+        // The body on a 30 deg side slope; the IMU on a vertical face:
+        // base_link -> imu frame pitched 90 deg and yawed 30 deg.
+        let body = [
+            (15f64.to_radians()).sin(),
+            0.0,
+            0.0,
+            (15f64.to_radians()).cos(),
+        ];
+        let rpy = [0.0, std::f64::consts::FRAC_PI_2, 30f64.to_radians()];
+        let mount = quat_from_rpy(rpy);
+        let imu_q = quat_mul(body, mount);
+        // Gravity's specific force, +g up in the world: in the body, then in the IMU.
+        let conj = |q: [f64; 4]| [-q[0], -q[1], -q[2], q[3]];
+        let f_body = rotate(conj(body), [0.0, 0.0, 9.81]);
+        let f_imu = rotate(conj(mount), f_body);
+        let decide = |node: NodeSettings, q: [f64; 4], f: [f64; 3]| {
+            let mut s = sup_with(node);
+            let mut d = None;
+            for k in 0..5 {
+                let t = k * 20 * MS;
+                s.on_command(t, Some(t), &msgs::Twist::planar(0.8, 1.5))
+                    .unwrap();
+                s.on_odometry(t, Some(t), &msgs::Twist::planar(0.8, 1.5))
+                    .unwrap();
+                s.on_imu_message(t, Some(t), &imu_msg(q, f, "imu_0_link"))
+                    .unwrap();
+                d = Some(s.tick(Now::same(t)).decision);
+            }
+            d.unwrap()
+        };
+        let aligned = decide(NodeSettings::default(), body, f_body);
+        let mounted = NodeSettings {
+            imu: rollguard_config::ImuMount {
+                frame_id: "imu_0_link".into(),
+                rpy_rad: rpy,
+            },
+            ..NodeSettings::default()
+        };
+        let configured = decide(mounted, imu_q, f_imu);
+        assert!((configured.peak_index - aligned.peak_index).abs() < 1e-9);
+        assert_eq!(configured.output, aligned.output);
+        // Unconfigured, the same messages mean a robot on its nose.
+        let unconfigured = decide(NodeSettings::default(), imu_q, f_imu);
+        assert!((unconfigured.peak_index - aligned.peak_index).abs() > 0.1);
+    }
+
+    #[test]
+    fn an_imu_without_orientation_is_named_as_such_and_an_unexpected_frame_is_reported() {
+        let mut s = sup_with(NodeSettings {
+            imu: rollguard_config::ImuMount {
+                frame_id: "imu_0_link".into(),
+                rpy_rad: [0.0; 3],
+            },
+            ..NodeSettings::default()
+        });
+        let mut m = imu_msg([0.0, 0.0, 0.0, 1.0], [0.0, 0.0, 9.81], "imu_link");
+        m.orientation_covariance[0] = -1.0;
+        let e = s.on_imu_message(0, None, &m).unwrap_err();
+        assert!(matches!(e, Rejection::NoOrientation { .. }));
+        assert!(e.to_string().contains("imu_filter_madgwick"), "{e}");
+        assert_eq!(s.counters().imu.rejected, 1);
+        assert_eq!(s.unexpected_imu_frame(), Some(("imu_link", "imu_0_link")));
+        s.on_odometry(0, None, &msgs::Twist::planar(0.0, 0.0))
+            .unwrap();
+        assert!(s
+            .tick(Now::same(MS))
+            .reason_text()
+            .contains("no valid imu message yet"));
+    }
+
+    #[test]
+    fn quaternion_helpers_match_hand_computed_rotations() {
+        // Yaw 90 deg takes x to y; roll 90 deg takes y to z.
+        let v = rotate(
+            quat_from_rpy([0.0, 0.0, std::f64::consts::FRAC_PI_2]),
+            [1.0, 0.0, 0.0],
+        );
+        assert!((v[0]).abs() < 1e-12 && (v[1] - 1.0).abs() < 1e-12 && v[2].abs() < 1e-12);
+        let v = rotate(
+            quat_from_rpy([std::f64::consts::FRAC_PI_2, 0.0, 0.0]),
+            [0.0, 1.0, 0.0],
+        );
+        assert!(v[0].abs() < 1e-12 && v[1].abs() < 1e-12 && (v[2] - 1.0).abs() < 1e-12);
+        // Fixed axes: roll first, then yaw. x -> (roll) x -> (yaw 90) y.
+        let v = rotate(
+            quat_from_rpy([
+                std::f64::consts::FRAC_PI_2,
+                0.0,
+                std::f64::consts::FRAC_PI_2,
+            ]),
+            [0.0, 1.0, 0.0],
+        );
+        // y -> (roll 90) z -> (yaw 90) z.
+        assert!(v[0].abs() < 1e-12 && v[1].abs() < 1e-12 && (v[2] - 1.0).abs() < 1e-12);
+    }
+
     #[test]
     fn stale_command_becomes_a_stop() {
         let mut s = sup(FailurePolicy::PublishZero);
@@ -1058,7 +1401,7 @@ mod tests {
             .unwrap();
         assert!(matches!(
             s.on_imu(0, None, &zero),
-            Err(Rejection::NotUnitQuaternion { .. })
+            Err(Rejection::NoOrientation { .. })
         ));
         assert_eq!(s.tick(Now::same(MS)).reason_code(), "no_imu");
     }

@@ -16,16 +16,18 @@ USAGE:
                    [--name NAME] [--namespace NS]
 
 OPTIONS:
-    --platform P     built-in name (husky, husky-gazebo, jackal) or a platform file [default: husky]
+    --platform P     built-in name (husky-a200-ros2 for a Husky on ROS 2, husky, jackal, ...)
+                     or a platform file [default: husky]
     --config FILE    monitor and node settings (config/monitor.example.toml documents every key)
     --domain-id N    DDS domain [default: [node] domain_id, else ROS_DOMAIN_ID, else 0]
     --name NAME      node name [default: [node] name, `rollguard`]
     --namespace NS   node namespace [default: [node] namespace, `/`]
 
 Subscribes to cmd_vel_in (TwistStamped, or Twist), odom (Odometry), imu (Imu);
-publishes cmd_vel_out and rollguard/state every tick, /diagnostics at 1 Hz
-and on every level change. Runs until
-SIGINT or SIGTERM.
+publishes cmd_vel_out (TwistStamped or Twist) while a command source is live
+and until its stop is done, rollguard/state every tick, diagnostics at 1 Hz
+and on every level change. On a Clearpath Husky: config/husky-a200-humble.toml
+or config/husky-a200-jazzy.toml. Runs until SIGINT or SIGTERM.
 
 Exit 0 on a signal; 1 if DDS fails; 2 on bad arguments or a bad platform,
 configuration file or ROS_DOMAIN_ID, before anything is published.
@@ -109,12 +111,17 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
             format!("{ns}/{t}")
         }
     };
-    let cmd_type = match node.command_type {
+    let type_name = |t: CommandType| match t {
         CommandType::TwistStamped => "geometry_msgs/msg/TwistStamped",
         CommandType::Twist => "geometry_msgs/msg/Twist",
     };
-    let published =
-        rollguard_node::dds::run(loaded.platform, settings, &node, domain, &STOP, |ifaces| {
+    let published = rollguard_node::dds::run(
+        loaded.platform,
+        settings,
+        &node,
+        domain,
+        &STOP,
+        |ifaces| {
             eprintln!(
                 "rollguard node {} on domain {domain}, {} ({}), mode {}, {} Hz, DDS on [{}]",
                 resolve(&node.name),
@@ -126,16 +133,31 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
             );
             let t = &node.topics;
             for (dir, topic, ty) in [
-                ("in ", &t.cmd_in, cmd_type),
+                ("in ", &t.cmd_in, type_name(node.cmd_in_type)),
                 ("in ", &t.odom, "nav_msgs/msg/Odometry"),
                 ("in ", &t.imu, "sensor_msgs/msg/Imu (sensor-data QoS)"),
-                ("out", &t.cmd_out, cmd_type),
+                ("out", &t.cmd_out, type_name(node.cmd_out_type)),
                 ("out", &t.diagnostics, "diagnostic_msgs/msg/DiagnosticArray"),
                 ("out", &t.state, "rollguard_msgs/msg/MonitorState"),
             ] {
                 eprintln!("  {dir} {:<24} {ty}", resolve(topic));
             }
-        })?;
+            eprintln!(
+                "  idle command source: {}; IMU frame {} at roll/pitch/yaw {:.1}/{:.1}/{:.1} deg in base_link",
+                match node.on_idle {
+                    rollguard_config::IdlePolicy::Silent => format!(
+                        "finish the stop, publish zero {} s, then nothing (twist_mux falls through)",
+                        node.idle_zero_s
+                    ),
+                    rollguard_config::IdlePolicy::PublishZero => "publish zero every tick".into(),
+                },
+                if node.imu.frame_id.is_empty() { "(any)" } else { &node.imu.frame_id },
+                node.imu.rpy_rad[0].to_degrees(),
+                node.imu.rpy_rad[1].to_degrees(),
+                node.imu.rpy_rad[2].to_degrees(),
+            );
+        },
+    )?;
     eprintln!(
         "rollguard node: stopped after {} ticks, {} commands published, {} publish failures",
         published.ticks, published.commands, published.failed
