@@ -29,7 +29,13 @@ at 20 m/s², so the monitor's controlled stop is a visible ramp), brake mode,
      end of phase 5 to the end of a second, identical flood after phase 7
      (whose tick rate is checked as in phase 5);
   9. a second node in namespace /plain with `command_type = "twist"` passes
-     plain geometry_msgs/Twist commands through unchanged.
+     plain geometry_msgs/Twist commands through unchanged;
+ 10. a third, /sim, with `use_sim_time`: it decides nothing before the first
+     /clock (rosgraph_msgs/Clock), then judges inputs stamped in simulated
+     time (1000 s, far from the system clock) as fresh, every state it
+     publishes is stamped in simulated time, and a stream that stops goes
+     stale after its timeout in simulated time (the clock runs at half
+     real time, so 0.25 s of it is 0.5 s of the wall's).
 The node's CPU use (user + system time of all its threads, from /proc) is
 reported per load phase. Tick rates come from the node's own counters in
 /diagnostics (`timer_ticks` over the header stamps' span).
@@ -209,6 +215,11 @@ class MonitorState(IdlStruct, typename="rollguard_msgs::msg::dds_::MonitorState_
     reason: str
     command_in: Twist
     command_out: Twist
+
+
+@dataclass
+class Clock(IdlStruct, typename="rosgraph_msgs::msg::dds_::Clock_"):
+    clock: Time
 
 
 @dataclass
@@ -763,6 +774,82 @@ def twist_type_passes_through(binary: str) -> float:
         stop_node(node)
 
 
+def sim_time_node(binary: str, figures) -> None:
+    """10. use_sim_time: time is the simulator's, inputs age in it."""
+    node = start_node(
+        binary,
+        "husky",
+        "[node]\nname = \"rollguard_sim\"\nnamespace = \"/sim\"\ndomain_id = %d\n"
+        "use_sim_time = true\ninterfaces = %s\n\n[node.timeouts]\nodom_s = 0.25\n"
+        % (DOMAIN, json.dumps(os.environ.get("RG_INTERFACES", "").split(","))),
+        "sim",
+    )
+    dp = DomainParticipant(DOMAIN)
+    clock_w = DataWriter(dp, Topic(dp, "rt/clock", Clock), qos=reliable_qos())
+    cmd_w = DataWriter(dp, Topic(dp, "rt/sim/cmd_vel_in", TwistStamped), qos=reliable_qos())
+    odom_w = DataWriter(dp, Topic(dp, "rt/sim/odom", Odometry), qos=reliable_qos())
+    imu_w = DataWriter(dp, Topic(dp, "rt/sim/imu", Imu), qos=sensor_qos())
+    out_r = DataReader(dp, Topic(dp, "rt/sim/cmd_vel_out", TwistStamped), qos=reliable_qos())
+    state_r = DataReader(dp, Topic(dp, "rt/sim/rollguard/state", MonitorState), qos=reliable_qos())
+    sim = {"ns": 1000 * 1_000_000_000}
+    states = []
+
+    def send(clock=True, odom_on=True):
+        if clock:
+            sim["ns"] += 5_000_000  # 5 ms of simulated time per 10 ms: half real time
+            clock_w.write(Clock(stamp_of(sim["ns"]).stamp))
+        h = stamp_of(sim["ns"])
+        cmd_w.write(TwistStamped(h, twist(0.3, -0.1)))
+        if odom_on:
+            o = odom(0.3, -0.1)
+            o.header = h
+            odom_w.write(o)
+        m = imu(0.0)
+        m.header = h
+        imu_w.write(m)
+        time.sleep(0.01)
+        states.extend(state_r.take(100))
+
+    try:
+        # No /clock yet: inputs flow, nothing may be decided.
+        t0 = time.monotonic()
+        while time.monotonic() < t0 + 3.0:
+            send(clock=False)
+        if states or out_r.take(100):
+            fail(f"sim time: the node decided before any /clock: {len(states)} states")
+        got = []
+        t0 = time.monotonic()
+        while time.monotonic() < t0 + 30 and len(got) < 20:
+            send()
+            for o in out_r.take(100):
+                if abs(o.twist.linear.x - 0.3) <= 1e-12 and abs(o.twist.angular.z + 0.1) <= 1e-12:
+                    got.append(o)
+        if len(got) < 20:
+            fail(f"sim time: {len(got)} unchanged outputs in 30 s; last states {[s.reason_code for s in states[-5:]]}")
+        figures["sim_time_first_pass_s"] = round(time.monotonic() - t0, 2)
+        last_odom_ns = sim["ns"]
+        mark = len(states)
+        t0 = time.monotonic()
+        while time.monotonic() < t0 + 1.5:
+            send(odom_on=False)
+        stale = next((s for s in states[mark:] if s.reason_code == "stale_odometry"), None)
+        if stale is None:
+            fail(f"sim time: odometry stopped, no stale_odometry; saw {sorted({s.reason_code for s in states[mark:]})}")
+        dt = (stale.header.stamp.sec * 1_000_000_000 + stale.header.stamp.nanosec - last_odom_ns) * 1e-9
+        figures["sim_time_stale_odometry_after_s"] = round(dt, 4)
+        # Its timeout in simulated time, plus one tick (10 ms of simulated
+        # time at half real time), the clock's 5 ms step and slack.
+        if not (0.249 <= dt <= 0.25 + 0.010 + 0.005 + SCHED_SLACK_S):
+            fail(f"sim time: stale_odometry {dt:.4f} s of simulated time after the last odometry (timeout 0.25 s)")
+        wall = [s for s in states if not (1000 <= s.header.stamp.sec < 2000)]
+        if wall:
+            fail(f"sim time: {len(wall)} states stamped outside simulated time, e.g. {wall[0].header.stamp}")
+    finally:
+        code = stop_node(node)
+    if code != 0:
+        fail(f"sim-time node exited with {code}")
+
+
 def flood_main(rate_hz: float, seconds: float) -> int:
     """`--flood`: another process (another autonomy) floods cmd_vel_in with
     TwistStamped (1.0, 0.2), stamped with the send time. Prints `ready` once
@@ -1124,6 +1211,7 @@ def main() -> int:
     if code != 0:
         fail(f"node exited with {code}")
     figures["twist_node_first_output_s"] = round(twist_type_passes_through(binary), 2)
+    sim_time_node(binary, figures)
     figures["wall_s"] = round(time.monotonic() - t_wall, 1)
     print(json.dumps(figures))
     return 0

@@ -20,8 +20,8 @@ use rollguard_config::{CommandType, NodeSettings};
 use rollguard_core::{Platform, Settings};
 
 use crate::msgs::{
-    DiagnosticArray, DiagnosticStatus, Header, Imu, KeyValue, MonitorState, Odometry, Time, Twist,
-    TwistStamped,
+    Clock, DiagnosticArray, DiagnosticStatus, Header, Imu, KeyValue, MonitorState, Odometry, Time,
+    Twist, TwistStamped,
 };
 use crate::supervisor::{Input, Now, Supervisor, Tick};
 
@@ -392,9 +392,17 @@ pub fn run(
     // Arrivals, ticks and the monitor run on the monotonic clock; system
     // time only meets header stamps (see `supervisor`).
     let t0 = Instant::now();
-    let mono_ns = move || t0.elapsed().as_nanos().min(i64::MAX as u128) as i64;
-    let mut sup =
-        Supervisor::new(platform, settings, node_settings, mono_ns()).map_err(NodeError::Setup)?;
+    let wall_mono_ns = move || t0.elapsed().as_nanos().min(i64::MAX as u128) as i64;
+    // Under use_sim_time both clocks are the simulator's (/clock), as
+    // rclcpp's are: inputs age in simulated time, whatever the simulator's
+    // real-time factor. The monitor's epoch is then simulated time 0.
+    let sim_time = node_settings.use_sim_time;
+    let epoch_ns = if sim_time { 0 } else { wall_mono_ns() };
+    let make_supervisor = || {
+        Supervisor::new(platform.clone(), settings, node_settings, epoch_ns)
+            .map_err(NodeError::Setup)
+    };
+    let mut sup = make_supervisor()?;
     let ctx =
         Context::with_options(ContextOptions::new().domain_id(domain)).map_err(dds("context"))?;
     let node_name = NodeName::new(&node_settings.namespace, &node_settings.name).map_err(|e| {
@@ -443,6 +451,18 @@ pub fn run(
     let odom_sub: Subscription<Odometry> =
         subscribe(&mut node, &t.odom, "nav_msgs", "Odometry", &qos)?;
     let imu_sub: Subscription<Imu> = subscribe(&mut node, &t.imu, "sensor_msgs", "Imu", &sensor)?;
+    // Best effort matches a reliable /clock publisher too (Gazebo's).
+    let clock_sub: Option<Subscription<Clock>> = if sim_time {
+        Some(subscribe(
+            &mut node,
+            "/clock",
+            "rosgraph_msgs",
+            "Clock",
+            &sensor,
+        )?)
+    } else {
+        None
+    };
     let diag_pub: Publisher<DiagnosticArray> = advertise(
         &mut node,
         &t.diagnostics,
@@ -487,6 +507,10 @@ pub fn run(
     }
     poll.register(&odom_sub, ODOM, Ready::readable(), PollOpt::edge())?;
     poll.register(&imu_sub, IMU, Ready::readable(), PollOpt::edge())?;
+    if let Some(c) = &clock_sub {
+        poll.register(c, Token(3), Ready::readable(), PollOpt::edge())?;
+    }
+    let mut sim_ns: Option<i64> = None;
     ready(&interfaces);
 
     let period = Duration::from_secs_f64(1.0 / node_settings.rate_hz);
@@ -509,10 +533,46 @@ pub fn run(
         // hint, and measurements must be current before a command is decided.
         // Arrivals on both clocks: the monotonic one ages the input, system
         // time judges a stamp that arrives after a newer one.
-        let arrival = || Now {
-            mono_ns: mono_ns(),
-            ros_ns: now_ns(),
+        if let Some(c) = &clock_sub {
+            while let Ok(Some((m, _))) = c.take() {
+                let ns = m.clock.to_ns();
+                if sim_ns.is_some_and(|prev| ns < prev - 1_000_000_000) {
+                    // The simulation was reset: every input held is from
+                    // a future that will not come. Start afresh.
+                    eprintln!(
+                        "rollguard node: /clock went back {:.3} s (simulation reset); inputs cleared",
+                        (sim_ns.unwrap_or(ns) - ns) as f64 * 1e-9
+                    );
+                    sup = make_supervisor()?;
+                }
+                sim_ns = Some(ns);
+            }
+        }
+        let clock = |sim: Option<i64>| match sim {
+            _ if !sim_time => Some(Now {
+                mono_ns: wall_mono_ns(),
+                ros_ns: now_ns(),
+            }),
+            Some(ns) => Some(Now {
+                mono_ns: ns,
+                ros_ns: ns,
+            }),
+            None => None,
         };
+        let Some(_) = clock(sim_ns) else {
+            // No simulated time yet: nothing can be aged, nothing decided.
+            drain(&odom_sub, &mut sup, Input::Odometry, CAP, |_, _| {});
+            drain(&imu_sub, &mut sup, Input::Imu, CAP, |_, _| {});
+            match &cmd_sub {
+                CmdSub::Stamped(sub) => drain(sub, &mut sup, Input::Command, CAP, |_, _| {}),
+                CmdSub::Plain(sub) => drain(sub, &mut sup, Input::Command, CAP, |_, _| {}),
+            };
+            if Instant::now() >= next_tick {
+                next_tick = Instant::now() + period;
+            }
+            continue;
+        };
+        let arrival = || clock(sim_ns).unwrap_or(Now::same(0));
         drain(&odom_sub, &mut sup, Input::Odometry, CAP, |s, m| {
             let _ = s.on_odometry_at(arrival(), stamp_of(m.header.stamp), &m.twist.twist);
         });
@@ -544,13 +604,10 @@ pub fn run(
                 next_tick = now + period;
             }
         }
-        let now = now_ns();
-        let tick = sup.tick(Now {
-            mono_ns: mono_ns(),
-            ros_ns: now,
-        });
+        let now = arrival();
+        let tick = sup.tick(now);
         out.ticks += 1;
-        let stamp = Time::from_ns(now);
+        let stamp = Time::from_ns(now.ros_ns);
         if let Some(cmd) = tick.publish {
             let twist = Twist::planar(cmd.v_mps, cmd.w_radps);
             let ok = match &cmd_pub {

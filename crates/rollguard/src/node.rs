@@ -13,7 +13,7 @@ rollguard node — the monitor as a ROS 2 node (DDS, no ROS install needed)
 
 USAGE:
     rollguard node [--platform NAME|FILE] [--config monitor.toml] [--domain-id N]
-                   [--name NAME] [--namespace NS]
+                   [--name NAME] [--namespace NS] [--use-sim-time]
 
 OPTIONS:
     --platform P     built-in name (husky-a200-ros2 for a Husky on ROS 2, husky, jackal, ...)
@@ -22,6 +22,9 @@ OPTIONS:
     --domain-id N    DDS domain [default: [node] domain_id, else ROS_DOMAIN_ID, else 0]
     --name NAME      node name [default: [node] name, `rollguard`]
     --namespace NS   node namespace [default: [node] namespace, `/`]
+    --use-sim-time   ROS time from /clock (rosgraph_msgs/Clock), as use_sim_time in
+                     rclcpp: every age and stamp in simulated time; nothing is decided
+                     before the first /clock [default: [node] use_sim_time, false]
 
 Subscribes to cmd_vel_in (TwistStamped, or Twist), odom (Odometry), imu (Imu);
 publishes cmd_vel_out (TwistStamped or Twist) while a command source is live
@@ -46,6 +49,7 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
     let mut platform = "husky".to_string();
     let mut config = None;
     let (mut domain, mut name, mut namespace) = (None, None, None);
+    let mut use_sim_time = false;
     while let Some(opt) = args::next(&mut p)? {
         let n = args::long_name(&opt)?;
         match n.as_str() {
@@ -64,6 +68,7 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
             }
             "name" => name = Some(args::string(&mut p, &n)?),
             "namespace" => namespace = Some(args::string(&mut p, &n)?),
+            "use-sim-time" => use_sim_time = true,
             "help" => {
                 print!("{HELP}");
                 return Ok(());
@@ -87,6 +92,7 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
         node.name = checked.name;
         node.namespace = checked.namespace;
     }
+    node.use_sim_time |= use_sim_time;
     let env = std::env::var("ROS_DOMAIN_ID").ok();
     let domain = rollguard_node::dds::domain_id(domain.or(node.domain_id), env.as_deref())
         .map_err(UsageError)?;
@@ -141,6 +147,12 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
                 ("out", &t.state, "rollguard_msgs/msg/MonitorState"),
             ] {
                 eprintln!("  {dir} {:<24} {ty}", resolve(topic));
+            }
+            if node.use_sim_time {
+                eprintln!(
+                    "  in  {:<24} rosgraph_msgs/msg/Clock (use_sim_time: nothing is decided before it)",
+                    "/clock"
+                );
             }
             eprintln!(
                 "  idle command source: {}; IMU frame {} at roll/pitch/yaw {:.1}/{:.1}/{:.1} deg in base_link",
