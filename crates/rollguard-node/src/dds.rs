@@ -398,10 +398,8 @@ pub fn run(
     // real-time factor. The monitor's epoch is then simulated time 0.
     let sim_time = node_settings.use_sim_time;
     let epoch_ns = if sim_time { 0 } else { wall_mono_ns() };
-    let make_supervisor = || {
-        Supervisor::new(platform.clone(), settings, node_settings, epoch_ns)
-            .map_err(NodeError::Setup)
-    };
+    let make_supervisor =
+        || Supervisor::new(platform, settings, node_settings, epoch_ns).map_err(NodeError::Setup);
     let mut sup = make_supervisor()?;
     let ctx =
         Context::with_options(ContextOptions::new().domain_id(domain)).map_err(dds("context"))?;
