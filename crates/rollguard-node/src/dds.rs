@@ -11,8 +11,8 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 use mio::{Events, Poll, PollOpt, Ready, Token};
 use ros2_client::ros2::{policy, QosPolicies, QosPolicyBuilder};
 use ros2_client::{
-    Context, ContextOptions, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher,
-    Subscription,
+    AService, Context, ContextOptions, Message, MessageTypeName, Name, Node, NodeName, NodeOptions,
+    ParameterValue, Publisher, Server, ServiceMapping, ServiceTypeName, Subscription,
 };
 use serde::{de::DeserializeOwned, Serialize};
 
@@ -98,6 +98,72 @@ pub fn domain_id(setting: Option<u16>, env: Option<&str>) -> Result<u16, String>
                 "ROS_DOMAIN_ID must be a number in [0, 232], found `{s}`"
             )),
         },
+    }
+}
+
+/// `std_srvs/srv/SetBool` and `nav2_msgs/srv/Toggle` requests (one bool;
+/// the same layout on the wire).
+#[derive(Clone, Debug, serde::Deserialize, Serialize)]
+struct BoolRequest {
+    data: bool,
+}
+impl Message for BoolRequest {}
+
+/// Their responses.
+#[derive(Clone, Debug, serde::Deserialize, Serialize)]
+struct BoolResponse {
+    success: bool,
+    message: String,
+}
+impl Message for BoolResponse {}
+
+type BoolService = AService<BoolRequest, BoolResponse>;
+
+fn param_value(v: &ParameterValue) -> crate::params::Value {
+    use crate::params::Value;
+    match v {
+        ParameterValue::Boolean(b) => Value::Bool(*b),
+        ParameterValue::Double(d) => Value::Double(*d),
+        // `ros2 param set /rollguard rho_max 1` sends an integer.
+        ParameterValue::Integer(i) => Value::Double(*i as f64),
+        ParameterValue::String(t) => Value::Text(t.clone()),
+        ParameterValue::NotSet => Value::Other("nothing"),
+        _ => Value::Other("an array"),
+    }
+}
+
+/// What the node's parameters ask for now (a parameter that cannot be read
+/// keeps the value the node started with).
+fn requested(node: &Node, start: Settings) -> crate::params::Requested {
+    use crate::params::{self, Value};
+    let get = |name| node.get_parameter(name).map(|v| param_value(&v));
+    let mut settings = start;
+    if let Some(Value::Text(t)) = get(params::MODE) {
+        settings.mode = params::parse_mode(&t).unwrap_or(start.mode);
+    }
+    if let Some(Value::Double(r)) = get(params::RHO_MAX) {
+        settings.rho_max = r;
+    }
+    crate::params::Requested {
+        enabled: !matches!(get(params::ENABLED), Some(Value::Bool(false))),
+        settings,
+    }
+}
+
+/// Answers every waiting request of an enable service by setting the
+/// `enabled` parameter (the loop applies it), as Nav2's Toggle does.
+fn serve_enable(server: &Server<BoolService>, node: &Node) {
+    while let Ok(Some((id, req))) = server.receive_request() {
+        let result = node.set_parameter(crate::params::ENABLED, ParameterValue::Boolean(req.data));
+        let response = BoolResponse {
+            success: result.is_ok(),
+            message: match (result, req.data) {
+                (Err(e), _) => e,
+                (Ok(()), true) => "rollguard enabled: commands are monitored".into(),
+                (Ok(()), false) => "rollguard disabled: commands pass unchanged".into(),
+            },
+        };
+        let _ = server.send_response(id, response);
     }
 }
 
@@ -353,6 +419,19 @@ fn diagnostics_msg(
     if let Some(r) = sup.last_rejection() {
         values.push(kv("last_rejection", r.to_string()));
     }
+    values.push(kv("enabled", sup.enabled().to_string()));
+    values.push(kv("mode", sup.settings().mode.as_str().into()));
+    values.push(kv("rho_max", format!("{}", sup.settings().rho_max)));
+    if let Some(p) = sup.pending_settings() {
+        values.push(kv(
+            "pending_settings",
+            format!(
+                "mode {}, rho_max {}: in force once the command source is idle and the output zero",
+                p.mode.as_str(),
+                p.rho_max
+            ),
+        ));
+    }
     if let Some((seen, expected)) = sup.unexpected_imu_frame() {
         values.push(kv(
             "imu_frame",
@@ -409,9 +488,24 @@ pub fn run(
             message: format!("{e:?}"),
         }
     })?;
-    let mut node = ctx
-        .new_node(node_name, NodeOptions::new().enable_rosout(false))
-        .map_err(dds("node"))?;
+    // Parameters: declared with the settings the node starts with, each
+    // checked before ros2-client accepts it (crate::params).
+    let start = settings;
+    let options = NodeOptions::new()
+        .enable_rosout(false)
+        .declare_parameter(crate::params::ENABLED, ParameterValue::Boolean(true))
+        .declare_parameter(
+            crate::params::MODE,
+            ParameterValue::String(settings.mode.as_str().into()),
+        )
+        .declare_parameter(
+            crate::params::RHO_MAX,
+            ParameterValue::Double(settings.rho_max),
+        )
+        .parameter_validator(Box::new(move |name, value| {
+            crate::params::check(name, &param_value(value), &start)
+        }));
+    let mut node = ctx.new_node(node_name, options).map_err(dds("node"))?;
     let t = &node_settings.topics;
     let (qos, sensor) = (default_qos(), sensor_qos());
     let cmd_sub = match node_settings.cmd_in_type {
@@ -495,6 +589,28 @@ pub fn run(
             let _ = futures::executor::block_on(spinner.spin());
         })?;
 
+    // The enable services: two more writers, after another pause (see above).
+    std::thread::sleep(WRITER_BURST_PAUSE);
+    let service_qos = default_qos();
+    let enable_server = |node: &mut Node, base: &str, pkg: &str, ty: &str| {
+        let name = Name::new(&node_settings.name, base).map_err(|e| NodeError::Name {
+            name: format!("{}/{base}", node_settings.name),
+            message: format!("{e:?}"),
+        })?;
+        node.create_server::<BoolService>(
+            ServiceMapping::Enhanced,
+            &name,
+            &ServiceTypeName::new(pkg, ty),
+            service_qos.clone(),
+            service_qos.clone(),
+        )
+        .map_err(dds("create server"))
+    };
+    // `~/enable` (std_srvs/SetBool) and `~/toggle` (nav2_msgs/Toggle, as
+    // Nav2's collision_monitor serves it on Jazzy): both set `enabled`.
+    let enable_srv = enable_server(&mut node, "enable", "std_srvs", "SetBool")?;
+    let toggle_srv = enable_server(&mut node, "toggle", "nav2_msgs", "Toggle")?;
+
     let poll = Poll::new()?;
     const CMD: Token = Token(0);
     const ODOM: Token = Token(1);
@@ -505,6 +621,9 @@ pub fn run(
     }
     poll.register(&odom_sub, ODOM, Ready::readable(), PollOpt::edge())?;
     poll.register(&imu_sub, IMU, Ready::readable(), PollOpt::edge())?;
+    poll.register(&enable_srv, Token(4), Ready::readable(), PollOpt::edge())?;
+    poll.register(&toggle_srv, Token(5), Ready::readable(), PollOpt::edge())?;
+    let mut last_requested = requested(&node, start);
     if let Some(c) = &clock_sub {
         poll.register(c, Token(3), Ready::readable(), PollOpt::edge())?;
     }
@@ -601,6 +720,33 @@ pub fn run(
                 out.missed_ticks += (behind / period.as_secs_f64()) as u64 + 1;
                 next_tick = now + period;
             }
+        }
+        serve_enable(&enable_srv, &node);
+        serve_enable(&toggle_srv, &node);
+        let asked = requested(&node, start);
+        if asked != last_requested {
+            if asked.enabled != sup.enabled() {
+                sup.set_enabled(asked.enabled);
+                eprintln!(
+                    "rollguard node: {}",
+                    if asked.enabled {
+                        "enabled: commands are monitored"
+                    } else {
+                        "DISABLED: commands pass unchanged"
+                    }
+                );
+            }
+            if asked.settings != last_requested.settings {
+                match sup.request_settings(asked.settings) {
+                    Ok(()) => eprintln!(
+                        "rollguard node: mode {}, rho_max {} asked for; in force once the command source is idle and the output zero",
+                        asked.settings.mode.as_str(),
+                        asked.settings.rho_max
+                    ),
+                    Err(e) => eprintln!("rollguard node: settings refused: {e:?}"),
+                }
+            }
+            last_requested = asked;
         }
         let now = arrival();
         let tick = sup.tick(now);

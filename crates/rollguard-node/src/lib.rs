@@ -29,6 +29,7 @@
 pub mod dds;
 pub mod interfaces;
 pub mod msgs;
+pub mod params;
 pub mod replay;
 pub mod replay_report;
 pub mod supervisor;

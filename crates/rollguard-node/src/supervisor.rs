@@ -240,12 +240,18 @@ pub struct Tick {
     pub publish: Option<Twist>,
     /// Diagnostic level.
     pub level: Level,
+    /// False while the `enabled` parameter is off: `publish` is then the
+    /// command as proposed, and `decision` only what the monitor would do.
+    pub enabled: bool,
 }
 
 impl Tick {
     /// The reason code: the input fault's if there is one, else the
     /// monitor's.
     pub fn reason_code(&self) -> &'static str {
+        if !self.enabled {
+            return "monitor_disabled";
+        }
         match &self.fault {
             Some(f) => f.code(),
             None => self.decision.reason.code(),
@@ -254,6 +260,11 @@ impl Tick {
 
     /// The reason in words.
     pub fn reason_text(&self) -> String {
+        if !self.enabled {
+            return "monitor disabled (parameter `enabled` = false): commands pass unchanged, \
+                    non-finite or implausible ones excepted"
+                .into();
+        }
         match &self.fault {
             Some(f) => f.to_string(),
             None => self.decision.reason.to_string(),
@@ -346,6 +357,10 @@ pub struct Supervisor {
     imu_frame: String,
     /// The last IMU frame seen that is not the expected one.
     imu_frame_seen: Option<String>,
+    enabled: bool,
+    /// Settings asked for (`mode`, `rho_max` parameters), applied once the
+    /// command source is idle and the output zero.
+    pending: Option<Settings>,
     epoch_ns: i64,
     command: Option<Latest<Twist>>,
     command_rejected: bool,
@@ -403,6 +418,8 @@ impl Supervisor {
             imu_mount: quat_from_rpy(node.imu.rpy_rad),
             imu_frame: node.imu.frame_id.clone(),
             imu_frame_seen: None,
+            enabled: true,
+            pending: None,
             epoch_ns: start_ns,
             command: None,
             command_rejected: false,
@@ -422,6 +439,44 @@ impl Supervisor {
     fn limits(&self) -> (f64, f64) {
         let l = &self.monitor.platform().limits;
         (l.v_max_mps, l.w_max_radps)
+    }
+
+    /// Switches the monitor off (commands pass unchanged, non-finite or
+    /// implausible ones still refused) or on again. Switched on, it starts
+    /// afresh (`Monitor::reset`): what it decided while off was never
+    /// published, and its ramps must start from the measured speed, not
+    /// from those decisions.
+    pub fn set_enabled(&mut self, on: bool) {
+        if on && !self.enabled {
+            self.monitor.reset();
+        }
+        self.enabled = on;
+    }
+
+    /// Whether the monitor is on.
+    pub fn enabled(&self) -> bool {
+        self.enabled
+    }
+
+    /// The settings in force.
+    pub fn settings(&self) -> &Settings {
+        self.monitor.settings()
+    }
+
+    /// Asks for new settings (the `mode` and `rho_max` parameters): checked
+    /// now, applied at the first tick with the command source idle and the
+    /// output zero, so that the monitor (its holds, ramps and observer) is
+    /// never rebuilt under a moving robot. Asking for the settings in force
+    /// withdraws a pending request.
+    pub fn request_settings(&mut self, settings: Settings) -> Result<(), SetupError> {
+        settings.validate().map_err(SetupError::Settings)?;
+        self.pending = (settings != *self.monitor.settings()).then_some(settings);
+        Ok(())
+    }
+
+    /// Settings asked for and not yet applied.
+    pub fn pending_settings(&self) -> Option<&Settings> {
+        self.pending.as_ref()
     }
 
     /// The counts so far.
@@ -883,12 +938,29 @@ impl Supervisor {
                     .step_fail_safe(now_s, Reason::StaleState { age_s }, measured_v)
             }
         };
-        let publish = match (fault, self.on_failure) {
-            (Some(_), FailurePolicy::StopPublishing) => None,
-            _ => Some(decision.output),
+        let publish = if self.enabled {
+            match (fault, self.on_failure) {
+                (Some(_), FailurePolicy::StopPublishing) => None,
+                _ => Some(decision.output),
+            }
+        } else if command_idle || matches!(fault, Some(InputFault::RejectedCommand)) {
+            Some(Twist::ZERO)
+        } else {
+            Some(proposed)
         }
         .filter(|out| !self.idle_and_done(command_idle, *out, now.mono_ns));
+        if command_idle && publish.is_none_or(|o| o == Twist::ZERO) {
+            if let Some(settings) = self.pending.take() {
+                let platform = *self.monitor.platform();
+                match Monitor::new(platform, settings) {
+                    Ok(m) => self.monitor = m,
+                    // Checked when asked for; kept as it was otherwise.
+                    Err(_) => self.pending = None,
+                }
+            }
+        }
         let level = match (&fault, decision.action) {
+            _ if !self.enabled => Level::Warn,
             (Some(InputFault::Missing(Input::Command)), _) => Level::Ok,
             (
                 Some(InputFault::Stale {
@@ -915,6 +987,7 @@ impl Supervisor {
             fault,
             publish,
             level,
+            enabled: self.enabled,
         }
     }
 }
@@ -1110,6 +1183,74 @@ mod tests {
         assert_ne!(t.decision.class, Class::Safeable);
         assert_eq!(t.publish, Some(Twist::ZERO));
         assert_eq!(t.level, Level::Error);
+    }
+
+    #[test]
+    fn disabled_the_node_passes_what_it_would_brake_and_says_so_and_enabled_it_brakes_again() {
+        let mut s = sup(FailurePolicy::PublishZero);
+        s.set_enabled(false);
+        feed(
+            &mut s,
+            10 * MS,
+            (1.0, 2.0),
+            (1.0, 2.0),
+            side_slope_quat(45.0),
+        );
+        let t = s.tick(Now::same(20 * MS));
+        assert_eq!(t.publish, Some(Twist::new(1.0, 2.0)));
+        assert_eq!(t.decision.action, Action::Brake, "what it would do");
+        assert_eq!(t.reason_code(), "monitor_disabled");
+        assert_eq!(t.level, Level::Warn);
+        // Non-finite commands are refused even so.
+        let _ = s.on_command(30 * MS, Some(30 * MS), &msgs::Twist::planar(f64::NAN, 0.0));
+        assert_eq!(s.tick(Now::same(30 * MS)).publish, Some(Twist::ZERO));
+        s.set_enabled(true);
+        feed(
+            &mut s,
+            40 * MS,
+            (1.0, 2.0),
+            (1.0, 2.0),
+            side_slope_quat(45.0),
+        );
+        let t = s.tick(Now::same(40 * MS));
+        assert!(t.enabled);
+        assert_eq!(t.decision.action, Action::Brake);
+        assert_eq!(t.publish, Some(t.decision.output));
+        assert_ne!(t.publish, Some(Twist::new(1.0, 2.0)));
+    }
+
+    #[test]
+    fn new_settings_wait_until_the_source_is_idle_and_the_robot_stopped() {
+        let mut s = sup(FailurePolicy::PublishZero);
+        let mut limit = *s.settings();
+        limit.mode = rollguard_core::Mode::Limit;
+        limit.rho_max = 0.7;
+        assert!(s.request_settings(limit).is_ok());
+        let mut bad = limit;
+        bad.rho_max = 1.5;
+        assert!(s.request_settings(bad).is_err());
+        assert_eq!(
+            s.pending_settings(),
+            Some(&limit),
+            "a refused request changes nothing"
+        );
+        // Driving: not applied.
+        for k in 0..10 {
+            let t = k * 20 * MS;
+            feed(&mut s, t, (0.5, 0.0), (0.5, 0.0), level_quat());
+            s.tick(Now::same(t));
+        }
+        assert_eq!(s.settings().mode, rollguard_core::Mode::Brake);
+        // The source falls silent; once the stop is out, applied.
+        for k in 10..60 {
+            let t = k * 20 * MS;
+            s.on_odometry(t, Some(t), &msgs::Twist::planar(0.0, 0.0))
+                .unwrap();
+            s.on_imu(t, Some(t), &level_quat()).unwrap();
+            s.tick(Now::same(t));
+        }
+        assert_eq!(*s.settings(), limit);
+        assert_eq!(s.pending_settings(), None);
     }
 
     fn imu_msg(q: [f64; 4], f: [f64; 3], frame: &str) -> msgs::Imu {
