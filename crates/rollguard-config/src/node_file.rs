@@ -26,6 +26,7 @@ pub struct RawNode {
     pub on_idle: Option<RawIdlePolicy>,
     pub idle_zero_s: Option<f64>,
     pub use_sim_time: Option<bool>,
+    pub managed: Option<bool>,
     pub interfaces: Option<Vec<String>>,
     #[serde(default)]
     pub topics: RawTopics,
@@ -199,6 +200,10 @@ pub struct NodeSettings {
     pub use_sim_time: bool,
     /// The IMU's frame and mounting.
     pub imu: ImuMount,
+    /// Start in the lifecycle state `unconfigured` and forward commands only
+    /// once `configure` and `activate` have come (nav2_lifecycle_manager);
+    /// false starts `active`. The lifecycle services are served either way.
+    pub managed: bool,
     /// Network interfaces DDS may use; empty means all.
     pub interfaces: Vec<String>,
     /// Topic names.
@@ -220,6 +225,7 @@ impl Default for NodeSettings {
             on_idle: IdlePolicy::Silent,
             idle_zero_s: 0.1,
             use_sim_time: false,
+            managed: false,
             imu: ImuMount {
                 frame_id: String::new(),
                 rpy_rad: [0.0; 3],
@@ -464,6 +470,7 @@ impl RawNode {
             },
             idle_zero_s,
             use_sim_time: self.use_sim_time.unwrap_or(d.use_sim_time),
+            managed: self.managed.unwrap_or(d.managed),
             imu: ImuMount { frame_id, rpy_rad },
             interfaces,
             topics,

@@ -167,6 +167,105 @@ fn serve_enable(server: &Server<BoolService>, node: &Node) {
     }
 }
 
+use crate::lifecycle::{self, State};
+use crate::msgs::{
+    ChangeStateRequest, ChangeStateResponse, EmptyRequest, GetAvailableStatesResponse,
+    GetAvailableTransitionsResponse, GetStateResponse, LifecycleId, TransitionDescription,
+    TransitionEvent,
+};
+
+impl Message for ChangeStateRequest {}
+impl Message for ChangeStateResponse {}
+impl Message for EmptyRequest {}
+impl Message for GetStateResponse {}
+impl Message for GetAvailableStatesResponse {}
+impl Message for GetAvailableTransitionsResponse {}
+
+fn state_id(s: State) -> LifecycleId {
+    LifecycleId {
+        id: s as u8,
+        label: s.label().into(),
+    }
+}
+
+fn transition_description(t: lifecycle::Transition) -> TransitionDescription {
+    TransitionDescription {
+        transition: LifecycleId {
+            id: t.id,
+            label: t.label.into(),
+        },
+        start_state: state_id(t.from),
+        goal_state: state_id(t.to),
+    }
+}
+
+/// The lifecycle's four services and its event topic.
+struct Lifecycle {
+    state: State,
+    change: Server<AService<ChangeStateRequest, ChangeStateResponse>>,
+    get: Server<AService<EmptyRequest, GetStateResponse>>,
+    states: Server<AService<EmptyRequest, GetAvailableStatesResponse>>,
+    transitions: Server<AService<EmptyRequest, GetAvailableTransitionsResponse>>,
+    events: Publisher<TransitionEvent>,
+}
+
+impl Lifecycle {
+    /// Answers every waiting request; a transition changes `state` and is
+    /// published on `~/transition_event`. Returns whether the state changed.
+    fn serve(&mut self, ros_ns: i64) -> bool {
+        let before = self.state;
+        while let Ok(Some((id, req))) = self.change.receive_request() {
+            let t = lifecycle::requested(self.state, req.transition.id, &req.transition.label);
+            if let Some(t) = t {
+                eprintln!(
+                    "rollguard node: lifecycle {} -> {} ({})",
+                    t.from.label(),
+                    t.to.label(),
+                    t.label
+                );
+                self.state = t.to;
+                let d = transition_description(t);
+                let _ = self.events.publish(TransitionEvent {
+                    timestamp: ros_ns.max(0) as u64,
+                    transition: d.transition,
+                    start_state: d.start_state,
+                    goal_state: d.goal_state,
+                });
+            }
+            let _ = self.change.send_response(
+                id,
+                ChangeStateResponse {
+                    success: t.is_some(),
+                },
+            );
+        }
+        while let Ok(Some((id, _))) = self.get.receive_request() {
+            let current_state = state_id(self.state);
+            let _ = self
+                .get
+                .send_response(id, GetStateResponse { current_state });
+        }
+        while let Ok(Some((id, _))) = self.states.receive_request() {
+            let available_states = State::ALL.into_iter().map(state_id).collect();
+            let _ = self
+                .states
+                .send_response(id, GetAvailableStatesResponse { available_states });
+        }
+        while let Ok(Some((id, _))) = self.transitions.receive_request() {
+            let available_transitions = lifecycle::available(self.state)
+                .map(transition_description)
+                .collect();
+            let _ = self.transitions.send_response(
+                id,
+                GetAvailableTransitionsResponse {
+                    available_transitions,
+                },
+            );
+        }
+        self.state != before
+    }
+}
+
 enum CmdSub {
     Stamped(Subscription<TwistStamped>),
     Plain(Subscription<Twist>),
@@ -611,6 +710,67 @@ pub fn run(
     let enable_srv = enable_server(&mut node, "enable", "std_srvs", "SetBool")?;
     let toggle_srv = enable_server(&mut node, "toggle", "nav2_msgs", "Toggle")?;
 
+    // The lifecycle: four services and the event topic, five more writers.
+    std::thread::sleep(WRITER_BURST_PAUSE);
+    let private = |base: &str| {
+        Name::new(&node_settings.name, base).map_err(|e| NodeError::Name {
+            name: format!("{}/{base}", node_settings.name),
+            message: format!("{e:?}"),
+        })
+    };
+    let srv_type = |ty: &str| ServiceTypeName::new("lifecycle_msgs", ty);
+    let mut life = Lifecycle {
+        state: if node_settings.managed {
+            State::Unconfigured
+        } else {
+            State::Active
+        },
+        change: node
+            .create_server(
+                ServiceMapping::Enhanced,
+                &private("change_state")?,
+                &srv_type("ChangeState"),
+                service_qos.clone(),
+                service_qos.clone(),
+            )
+            .map_err(dds("create server"))?,
+        get: node
+            .create_server(
+                ServiceMapping::Enhanced,
+                &private("get_state")?,
+                &srv_type("GetState"),
+                service_qos.clone(),
+                service_qos.clone(),
+            )
+            .map_err(dds("create server"))?,
+        states: node
+            .create_server(
+                ServiceMapping::Enhanced,
+                &private("get_available_states")?,
+                &srv_type("GetAvailableStates"),
+                service_qos.clone(),
+                service_qos.clone(),
+            )
+            .map_err(dds("create server"))?,
+        transitions: node
+            .create_server(
+                ServiceMapping::Enhanced,
+                &private("get_available_transitions")?,
+                &srv_type("GetAvailableTransitions"),
+                service_qos.clone(),
+                service_qos.clone(),
+            )
+            .map_err(dds("create server"))?,
+        events: advertise(
+            &mut node,
+            &format!("{}/transition_event", node_settings.name),
+            "lifecycle_msgs",
+            "TransitionEvent",
+            &qos,
+        )?,
+    };
+    sup.set_active(life.state == State::Active);
+
     let poll = Poll::new()?;
     const CMD: Token = Token(0);
     const ODOM: Token = Token(1);
@@ -623,6 +783,15 @@ pub fn run(
     poll.register(&imu_sub, IMU, Ready::readable(), PollOpt::edge())?;
     poll.register(&enable_srv, Token(4), Ready::readable(), PollOpt::edge())?;
     poll.register(&toggle_srv, Token(5), Ready::readable(), PollOpt::edge())?;
+    poll.register(&life.change, Token(6), Ready::readable(), PollOpt::edge())?;
+    poll.register(&life.get, Token(7), Ready::readable(), PollOpt::edge())?;
+    poll.register(&life.states, Token(8), Ready::readable(), PollOpt::edge())?;
+    poll.register(
+        &life.transitions,
+        Token(9),
+        Ready::readable(),
+        PollOpt::edge(),
+    )?;
     let mut last_requested = requested(&node, start);
     if let Some(c) = &clock_sub {
         poll.register(c, Token(3), Ready::readable(), PollOpt::edge())?;
@@ -723,6 +892,9 @@ pub fn run(
         }
         serve_enable(&enable_srv, &node);
         serve_enable(&toggle_srv, &node);
+        if life.serve(arrival().ros_ns) {
+            sup.set_active(life.state == State::Active);
+        }
         let asked = requested(&node, start);
         if asked != last_requested {
             if asked.enabled != sup.enabled() {

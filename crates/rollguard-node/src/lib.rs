@@ -28,6 +28,7 @@
 
 pub mod dds;
 pub mod interfaces;
+pub mod lifecycle;
 pub mod msgs;
 pub mod params;
 pub mod replay;

@@ -272,3 +272,75 @@ pub struct MonitorState {
     pub command_in: Twist,
     pub command_out: Twist,
 }
+
+/// `lifecycle_msgs/State` (and, same layout, `lifecycle_msgs/Transition`).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct LifecycleId {
+    /// The state's or transition's id.
+    pub id: u8,
+    /// Its label.
+    pub label: String,
+}
+
+/// `lifecycle_msgs/TransitionDescription`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[allow(missing_docs)]
+pub struct TransitionDescription {
+    pub transition: LifecycleId,
+    pub start_state: LifecycleId,
+    pub goal_state: LifecycleId,
+}
+
+/// `lifecycle_msgs/TransitionEvent`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[allow(missing_docs)]
+pub struct TransitionEvent {
+    /// Nanoseconds, ROS time.
+    pub timestamp: u64,
+    pub transition: LifecycleId,
+    pub start_state: LifecycleId,
+    pub goal_state: LifecycleId,
+}
+
+/// `lifecycle_msgs/srv/ChangeState` request.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[allow(missing_docs)]
+pub struct ChangeStateRequest {
+    pub transition: LifecycleId,
+}
+
+/// `lifecycle_msgs/srv/ChangeState` response.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[allow(missing_docs)]
+pub struct ChangeStateResponse {
+    pub success: bool,
+}
+
+/// A service request with no fields: ROS 2 gives it one byte
+/// (`structure_needs_at_least_one_member`).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[allow(missing_docs)]
+pub struct EmptyRequest {
+    pub structure_needs_at_least_one_member: u8,
+}
+
+/// `lifecycle_msgs/srv/GetState` response.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[allow(missing_docs)]
+pub struct GetStateResponse {
+    pub current_state: LifecycleId,
+}
+
+/// `lifecycle_msgs/srv/GetAvailableStates` response.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[allow(missing_docs)]
+pub struct GetAvailableStatesResponse {
+    pub available_states: Vec<LifecycleId>,
+}
+
+/// `lifecycle_msgs/srv/GetAvailableTransitions` response.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[allow(missing_docs)]
+pub struct GetAvailableTransitionsResponse {
+    pub available_transitions: Vec<TransitionDescription>,
+}

@@ -129,6 +129,9 @@ pub enum InputFault {
     },
     /// The last command was rejected: stop until a valid one arrives.
     RejectedCommand,
+    /// The node's lifecycle state is not `active`: commands are not
+    /// forwarded; the stop goes out, then nothing (as an idle source).
+    Inactive,
 }
 
 impl InputFault {
@@ -150,6 +153,7 @@ impl InputFault {
                 input: Input::Imu, ..
             } => "stale_imu",
             InputFault::RejectedCommand => "rejected_command",
+            InputFault::Inactive => "inactive",
         }
     }
 }
@@ -171,6 +175,9 @@ impl std::fmt::Display for InputFault {
                 write!(f, "{} is {age_s:.3} s old; fail-safe brake", input.as_str())
             }
             InputFault::RejectedCommand => f.write_str("last command was rejected; stop"),
+            InputFault::Inactive => {
+                f.write_str("lifecycle state is not active: stop, then no commands until activated")
+            }
         }
     }
 }
@@ -358,6 +365,8 @@ pub struct Supervisor {
     /// The last IMU frame seen that is not the expected one.
     imu_frame_seen: Option<String>,
     enabled: bool,
+    /// Lifecycle state `active`.
+    active: bool,
     /// Settings asked for (`mode`, `rho_max` parameters), applied once the
     /// command source is idle and the output zero.
     pending: Option<Settings>,
@@ -419,6 +428,7 @@ impl Supervisor {
             imu_frame: node.imu.frame_id.clone(),
             imu_frame_seen: None,
             enabled: true,
+            active: true,
             pending: None,
             epoch_ns: start_ns,
             command: None,
@@ -451,6 +461,13 @@ impl Supervisor {
             self.monitor.reset();
         }
         self.enabled = on;
+    }
+
+    /// The lifecycle state is `active` (true), or not: then commands are
+    /// not forwarded, and the tick that leaves `active` starts the
+    /// controlled stop, as when the command source falls idle.
+    pub fn set_active(&mut self, active: bool) {
+        self.active = active;
     }
 
     /// Whether the monitor is on.
@@ -899,7 +916,11 @@ impl Supervisor {
         let now_s = self.monitor_time_s(now.mono_ns);
         let mut fault = None;
         let mut command_idle = false;
-        let proposed = if self.command_rejected {
+        let proposed = if !self.active {
+            fault = Some(InputFault::Inactive);
+            command_idle = true;
+            Twist::ZERO
+        } else if self.command_rejected {
             fault = Some(InputFault::RejectedCommand);
             Twist::ZERO
         } else {
@@ -970,6 +991,7 @@ impl Supervisor {
                 _,
             ) => Level::Warn,
             (Some(InputFault::RejectedCommand), _) => Level::Error,
+            (Some(InputFault::Inactive), _) => Level::Warn,
             (Some(_), _) => Level::Stale,
             (None, rollguard_core::Action::Pass) => {
                 if decision.class == rollguard_core::Class::Safeable {
@@ -1217,6 +1239,34 @@ mod tests {
         assert_eq!(t.decision.action, Action::Brake);
         assert_eq!(t.publish, Some(t.decision.output));
         assert_ne!(t.publish, Some(Twist::new(1.0, 2.0)));
+    }
+
+    #[test]
+    fn leaving_the_active_state_stops_the_robot_then_falls_silent() {
+        let mut s = sup(FailurePolicy::PublishZero);
+        feed(&mut s, 0, (0.5, 0.2), (0.5, 0.2), level_quat());
+        assert_eq!(s.tick(Now::same(0)).publish, Some(Twist::new(0.5, 0.2)));
+        s.set_active(false);
+        let mut outs = Vec::new();
+        for k in 1..=20 {
+            let t = k * 20 * MS;
+            feed(&mut s, t, (0.5, 0.2), (0.5, 0.2), level_quat());
+            let tick = s.tick(Now::same(t));
+            assert_eq!(tick.reason_code(), "inactive");
+            outs.push(tick.publish);
+        }
+        assert_eq!(outs[0], Some(Twist::ZERO), "the stop goes out at once");
+        assert_eq!(
+            *outs.last().unwrap(),
+            None,
+            "then nothing, though commands keep coming"
+        );
+        s.set_active(true);
+        feed(&mut s, 500 * MS, (0.5, 0.2), (0.5, 0.2), level_quat());
+        assert!(s
+            .tick(Now::same(500 * MS))
+            .publish
+            .is_some_and(|p| p.v_mps > 0.0));
     }
 
     #[test]
