@@ -35,7 +35,12 @@ at 20 m/s², so the monitor's controlled stop is a visible ramp), brake mode,
      time (1000 s, far from the system clock) as fresh, every state it
      publishes is stamped in simulated time, and a stream that stops goes
      stale after its timeout in simulated time (the clock runs at half
-     real time, so 0.25 s of it is 0.5 s of the wall's).
+     real time, so 0.25 s of it is 0.5 s of the wall's);
+ 11. a fourth, /tfm, whose IMU is mounted upside down in `imu_0_link` with
+     no mount in its config: it refuses the IMU (every state a fault) until
+     one transient-local /tfm/tf_static message gives base_link -> plate ->
+     imu_0_link, then reads level ground as level and passes commands
+     unchanged.
 The node's CPU use (user + system time of all its threads, from /proc) is
 reported per load phase. Tick rates come from the node's own counters in
 /diagnostics (`timer_ticks` over the header stamps' span).
@@ -215,6 +220,24 @@ class MonitorState(IdlStruct, typename="rollguard_msgs::msg::dds_::MonitorState_
     reason: str
     command_in: Twist
     command_out: Twist
+
+
+@dataclass
+class Transform(IdlStruct, typename="geometry_msgs::msg::dds_::Transform_"):
+    translation: Vector3
+    rotation: Quaternion
+
+
+@dataclass
+class TransformStamped(IdlStruct, typename="geometry_msgs::msg::dds_::TransformStamped_"):
+    header: Header
+    child_frame_id: str
+    transform: Transform
+
+
+@dataclass
+class TFMessage(IdlStruct, typename="tf2_msgs::msg::dds_::TFMessage_"):
+    transforms: t.sequence[TransformStamped]
 
 
 @dataclass
@@ -850,6 +873,72 @@ def sim_time_node(binary: str, figures) -> None:
         fail(f"sim-time node exited with {code}")
 
 
+def imu_mount_from_tf_static(binary: str, figures) -> None:
+    """11. The IMU mount from a latched tf_static."""
+    dp = DomainParticipant(DOMAIN)
+    latched = Qos(Policy.Reliability.Reliable(max_blocking_time=100_000_000), Policy.Durability.TransientLocal, Policy.History.KeepLast(1))
+    tf_w = DataWriter(dp, Topic(dp, "rt/tfm/tf_static", TFMessage), qos=latched)
+    # base_link -> plate: yaw 90 deg; plate -> imu_0_link: roll 180 deg, so
+    # the IMU is upside down (and turned) on the body.
+    h = math.sqrt(0.5)
+    plate = TransformStamped(stamp_now(), "plate", Transform(Vector3(0, 0, 0.3), Quaternion(0, 0, h, h)))
+    plate.header.frame_id = "base_link"
+    sensor = TransformStamped(stamp_now(), "imu_0_link", Transform(Vector3(0, 0, 0.05), Quaternion(1, 0, 0, 0)))
+    sensor.header.frame_id = "plate"
+    cmd_w = DataWriter(dp, Topic(dp, "rt/tfm/cmd_vel_in", TwistStamped), qos=reliable_qos())
+    odom_w = DataWriter(dp, Topic(dp, "rt/tfm/odom", Odometry), qos=reliable_qos())
+    imu_w = DataWriter(dp, Topic(dp, "rt/tfm/imu", Imu), qos=sensor_qos())
+    out_r = DataReader(dp, Topic(dp, "rt/tfm/cmd_vel_out", TwistStamped), qos=reliable_qos())
+    state_r = DataReader(dp, Topic(dp, "rt/tfm/rollguard/state", MonitorState), qos=reliable_qos())
+
+    def send():
+        cmd_w.write(TwistStamped(stamp_now(), twist(0.3, 0.0)))
+        odom_w.write(odom(0.3, 0.0))
+        # Level ground, seen by the upside-down IMU: its orientation is the
+        # mount's (yaw 90 then roll 180 = (x, y, z, w) (h, h, 0, 0)), and it
+        # feels gravity's +g along its own -z.
+        nine = [0.0] * 9
+        imu_w.write(Imu(stamp_now(), Quaternion(h, h, 0.0, 0.0), nine, Vector3(0, 0, 0), nine, Vector3(0, 0, -9.81), nine))
+        time.sleep(0.02)
+
+    node = start_node(
+        binary,
+        "husky",
+        "[node]\nname = \"rollguard_tfm\"\nnamespace = \"/tfm\"\ndomain_id = %d\ninterfaces = %s\n\n[node.imu]\nframe_id = \"imu_0_link\"\n"
+        % (DOMAIN, json.dumps(os.environ.get("RG_INTERFACES", "").split(","))),
+        "tfm",
+    )
+    try:
+        # Refused while the mount is unknown: every state is a fault.
+        states = []
+        t0 = time.monotonic()
+        while time.monotonic() < t0 + 4.0:
+            send()
+            states.extend(state_r.take(100))
+        if not states:
+            fail("tf_static: no states from the node")
+        if any(s.reason_code not in FAULT_CODES for s in states):
+            fail(f"tf_static: the node judged an IMU of unknown mount: {sorted({s.reason_code for s in states})}")
+        tf_w.write(TFMessage([plate, sensor]))
+        t0 = time.monotonic()
+        got = 0
+        while time.monotonic() < t0 + 20 and got < 20:
+            send()
+            for o in out_r.take(100):
+                if abs(o.twist.linear.x - 0.3) <= 1e-12 and o.twist.angular.z == 0.0:
+                    got += 1
+            late = [s for s in state_r.take(100) if s.reason_code not in FAULT_CODES]
+            if any(s.index_now > 0.3 for s in late):
+                fail(f"tf_static: level ground read as tilted: index {max(s.index_now for s in late):.3f}")
+        if got < 20:
+            fail(f"tf_static: {got} unchanged outputs in 20 s after the mount was published")
+        figures["tf_static_mount_pass_s"] = round(time.monotonic() - t0, 2)
+    finally:
+        code = stop_node(node)
+    if code != 0:
+        fail(f"tf_static node exited with {code}")
+
+
 def flood_main(rate_hz: float, seconds: float) -> int:
     """`--flood`: another process (another autonomy) floods cmd_vel_in with
     TwistStamped (1.0, 0.2), stamped with the send time. Prints `ready` once
@@ -1212,6 +1301,7 @@ def main() -> int:
         fail(f"node exited with {code}")
     figures["twist_node_first_output_s"] = round(twist_type_passes_through(binary), 2)
     sim_time_node(binary, figures)
+    imu_mount_from_tf_static(binary, figures)
     figures["wall_s"] = round(time.monotonic() - t_wall, 1)
     print(json.dumps(figures))
     return 0

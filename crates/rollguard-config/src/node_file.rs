@@ -56,6 +56,7 @@ pub struct RawTopics {
     pub imu: Option<String>,
     pub diagnostics: Option<String>,
     pub state: Option<String>,
+    pub tf_static: Option<String>,
 }
 
 /// `[node.timeouts]`.
@@ -146,6 +147,9 @@ pub struct Topics {
     pub diagnostics: String,
     /// `rollguard_msgs/msg/MonitorState`: every tick's decision.
     pub state: String,
+    /// `tf2_msgs/msg/TFMessage`: the static transforms the IMU mount comes
+    /// from when the config gives none.
+    pub tf_static: String,
 }
 
 /// How the IMU sits on the body.
@@ -158,8 +162,10 @@ pub struct ImuMount {
     pub frame_id: String,
     /// The IMU frame's orientation in the body frame (`base_link`), roll,
     /// pitch, yaw (rad, fixed axes x-y-z as in a URDF joint's `rpy`): the
-    /// rotation of the `base_link` → IMU-frame transform.
-    pub rpy_rad: [f64; 3],
+    /// rotation of the `base_link` → IMU-frame transform. `None` (the key
+    /// absent): aligned when `frame_id` is empty or `base_link`, else read
+    /// from `/tf_static` (the IMU is refused until it is known).
+    pub rpy_rad: Option<[f64; 3]>,
 }
 
 /// Input age limits, s; `None` disables a check (the file's 0).
@@ -228,7 +234,7 @@ impl Default for NodeSettings {
             managed: false,
             imu: ImuMount {
                 frame_id: String::new(),
-                rpy_rad: [0.0; 3],
+                rpy_rad: None,
             },
             interfaces: Vec::new(),
             topics: Topics {
@@ -238,6 +244,7 @@ impl Default for NodeSettings {
                 imu: "imu".into(),
                 diagnostics: "diagnostics".into(),
                 state: "rollguard/state".into(),
+                tf_static: "tf_static".into(),
             },
             timeouts: Timeouts {
                 cmd_s: Some(0.5),
@@ -379,6 +386,7 @@ impl RawNode {
                 "node.topics.diagnostics",
             )?,
             state: topic(t.state, d.topics.state, "node.topics.state")?,
+            tf_static: topic(t.tf_static, d.topics.tf_static, "node.topics.tf_static")?,
         };
         if topics.cmd_in == topics.cmd_out {
             return Err(text_error(
@@ -426,7 +434,7 @@ impl RawNode {
                 &frame_id,
             ));
         }
-        let mut rpy_rad = [0.0; 3];
+        let mut rpy = [0.0; 3];
         for (i, deg) in self
             .imu
             .mount_rpy_deg
@@ -446,8 +454,9 @@ impl RawNode {
                     deg,
                 ));
             }
-            rpy_rad[i] = deg.to_radians();
+            rpy[i] = deg.to_radians();
         }
+        let rpy_rad = self.imu.mount_rpy_deg.map(|_| rpy);
         let kind = |t: RawCommandType| match t {
             RawCommandType::TwistStamped => CommandType::TwistStamped,
             RawCommandType::Twist => CommandType::Twist,
@@ -545,8 +554,9 @@ mod tests {
         };
         let s = raw.into_settings("t").unwrap();
         assert_eq!(s.imu.frame_id, "imu_0_link");
-        assert!((s.imu.rpy_rad[0] - std::f64::consts::PI).abs() < 1e-12);
-        assert!((s.imu.rpy_rad[2] - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+        let rpy = s.imu.rpy_rad.unwrap();
+        assert!((rpy[0] - std::f64::consts::PI).abs() < 1e-12);
+        assert!((rpy[2] - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
         let raw = RawNode {
             imu: RawImu {
                 frame_id: None,

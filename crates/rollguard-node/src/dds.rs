@@ -642,6 +642,28 @@ pub fn run(
     let odom_sub: Subscription<Odometry> =
         subscribe(&mut node, &t.odom, "nav_msgs", "Odometry", &qos)?;
     let imu_sub: Subscription<Imu> = subscribe(&mut node, &t.imu, "sensor_msgs", "Imu", &sensor)?;
+    // The IMU's mounting, when the config leaves it to /tf_static:
+    // transient local, so the latched transforms of robot_state_publisher
+    // arrive however late this node starts.
+    let tf_sub: Option<Subscription<crate::msgs::TfMessage>> = if sup.needs_imu_mount() {
+        let latched = QosPolicyBuilder::new()
+            .reliability(policy::Reliability::Reliable {
+                max_blocking_time: ros2_client::ros2::Duration::from_millis(100),
+            })
+            .durability(policy::Durability::TransientLocal)
+            .history(policy::History::KeepLast { depth: 100 })
+            .build();
+        Some(subscribe(
+            &mut node,
+            &t.tf_static,
+            "tf2_msgs",
+            "TFMessage",
+            &latched,
+        )?)
+    } else {
+        None
+    };
+    let mut tree = crate::mount::StaticTree::default();
     // Best effort matches a reliable /clock publisher too (Gazebo's).
     let clock_sub: Option<Subscription<Clock>> = if sim_time {
         Some(subscribe(
@@ -796,6 +818,9 @@ pub fn run(
     if let Some(c) = &clock_sub {
         poll.register(c, Token(3), Ready::readable(), PollOpt::edge())?;
     }
+    if let Some(tf) = &tf_sub {
+        poll.register(tf, Token(10), Ready::readable(), PollOpt::edge())?;
+    }
     let mut sim_ns: Option<i64> = None;
     ready(&interfaces);
 
@@ -888,6 +913,28 @@ pub fn run(
                 let behind = now.duration_since(next_tick).as_secs_f64();
                 out.missed_ticks += (behind / period.as_secs_f64()) as u64 + 1;
                 next_tick = now + period;
+            }
+        }
+        if let Some(tf) = &tf_sub {
+            while let Ok(Some((m, _))) = tf.take() {
+                for t in m.transforms.iter().take(crate::mount::MAX_FRAMES) {
+                    let r = &t.transform.rotation;
+                    tree.insert(&t.header.frame_id, &t.child_frame_id, [r.x, r.y, r.z, r.w]);
+                }
+                if sup.needs_imu_mount() {
+                    if let Some(q) = tree.rotation(crate::supervisor::BODY_FRAME, sup.imu_frame()) {
+                        sup.set_imu_mount_from_tf(q);
+                        eprintln!(
+                            "rollguard node: IMU mount from tf_static: {} -> {} = [{:.4}, {:.4}, {:.4}, {:.4}] (x, y, z, w)",
+                            crate::supervisor::BODY_FRAME,
+                            sup.imu_frame(),
+                            q[0],
+                            q[1],
+                            q[2],
+                            q[3]
+                        );
+                    }
+                }
             }
         }
         serve_enable(&enable_srv, &node);

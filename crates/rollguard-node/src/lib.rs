@@ -29,6 +29,7 @@
 pub mod dds;
 pub mod interfaces;
 pub mod lifecycle;
+pub mod mount;
 pub mod msgs;
 pub mod params;
 pub mod replay;

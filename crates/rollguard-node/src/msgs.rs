@@ -344,3 +344,27 @@ pub struct GetAvailableStatesResponse {
 pub struct GetAvailableTransitionsResponse {
     pub available_transitions: Vec<TransitionDescription>,
 }
+
+/// `geometry_msgs/Transform`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[allow(missing_docs)]
+pub struct Transform {
+    pub translation: Vector3,
+    pub rotation: Quaternion,
+}
+
+/// `geometry_msgs/TransformStamped`: `header.frame_id` is the parent.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[allow(missing_docs)]
+pub struct TransformStamped {
+    pub header: Header,
+    pub child_frame_id: String,
+    pub transform: Transform,
+}
+
+/// `tf2_msgs/TFMessage`, what `/tf_static` carries.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[allow(missing_docs)]
+pub struct TfMessage {
+    pub transforms: Vec<TransformStamped>,
+}

@@ -27,6 +27,9 @@ pub const PLAUSIBLE_FACTOR: f64 = rollguard_core::monitor::COMMAND_REFUSE_FACTOR
 /// its timeout.
 pub const ODOMETRY_PLAUSIBLE_FACTOR: f64 = rollguard_core::monitor::MEASURED_RANGE_FACTOR;
 
+/// The body frame (REP-105), which the IMU mount is relative to.
+pub const BODY_FRAME: &str = "base_link";
+
 /// A quaternion whose norm is further than this from 1 is rejected.
 pub const QUATERNION_NORM_TOLERANCE: f64 = 0.1;
 
@@ -82,6 +85,14 @@ pub enum Rejection {
     NotUnitQuaternion {
         /// Its norm.
         norm: f64,
+    },
+    /// The IMU's frame is not the body's and its mounting is not known yet:
+    /// neither `[node.imu] mount_rpy_deg` nor a `base_link` → frame chain on
+    /// `/tf_static`.
+    #[error("imu frame `{frame}`: its mounting on base_link is unknown (no base_link -> {frame} on tf_static yet, and no [node.imu] mount_rpy_deg)")]
+    MountUnknown {
+        /// The IMU's frame.
+        frame: String,
     },
     /// The IMU gives no orientation: `orientation_covariance[0]` is −1
     /// (REP-145) or the quaternion is all zeros, as raw IMU drivers publish.
@@ -317,36 +328,7 @@ impl<T> Latest<T> {
     }
 }
 
-/// Hamilton product `a ⊗ b` of quaternions stored `[x, y, z, w]`.
-fn quat_mul(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
-    let [ax, ay, az, aw] = a;
-    let [bx, by, bz, bw] = b;
-    [
-        aw * bx + ax * bw + ay * bz - az * by,
-        aw * by - ax * bz + ay * bw + az * bx,
-        aw * bz + ax * by - ay * bx + az * bw,
-        aw * bw - ax * bx - ay * by - az * bz,
-    ]
-}
-
-/// The rotation of roll, pitch, yaw about the fixed x, y, z axes (a URDF
-/// joint's `rpy`, tf's `setRPY`): `q = q_z(yaw) ⊗ q_y(pitch) ⊗ q_x(roll)`.
-fn quat_from_rpy([roll, pitch, yaw]: [f64; 3]) -> [f64; 4] {
-    let (sr, cr) = (roll / 2.0).sin_cos();
-    let (sp, cp) = (pitch / 2.0).sin_cos();
-    let (sy, cy) = (yaw / 2.0).sin_cos();
-    quat_mul(
-        [0.0, 0.0, sy, cy],
-        quat_mul([0.0, sp, 0.0, cp], [sr, 0.0, 0.0, cr]),
-    )
-}
-
-/// `v` rotated by the unit quaternion `q`: `q ⊗ v ⊗ q*`.
-fn rotate(q: [f64; 4], v: [f64; 3]) -> [f64; 3] {
-    let conj = [-q[0], -q[1], -q[2], q[3]];
-    let r = quat_mul(quat_mul(q, [v[0], v[1], v[2], 0.0]), conj);
-    [r[0], r[1], r[2]]
-}
+use crate::mount::{quat_from_rpy, quat_mul, rotate};
 
 /// The node's logic without the transport.
 pub struct Supervisor {
@@ -359,8 +341,9 @@ pub struct Supervisor {
     /// source idle.
     idle_zero_since_ns: Option<i64>,
     /// `base_link` → IMU frame rotation, `[x, y, z, w]`; identity when the
-    /// IMU is aligned with the body.
-    imu_mount: [f64; 4],
+    /// IMU is aligned with the body; `None` while it is to come from
+    /// `/tf_static` and has not (the IMU is refused meanwhile).
+    imu_mount: Option<[f64; 4]>,
     imu_frame: String,
     /// The last IMU frame seen that is not the expected one.
     imu_frame_seen: Option<String>,
@@ -424,7 +407,11 @@ impl Supervisor {
             on_idle: node.on_idle,
             idle_zero_ns: (node.idle_zero_s * 1e9) as i64,
             idle_zero_since_ns: None,
-            imu_mount: quat_from_rpy(node.imu.rpy_rad),
+            imu_mount: match (node.imu.rpy_rad, node.imu.frame_id.as_str()) {
+                (Some(rpy), _) => Some(quat_from_rpy(rpy)),
+                (None, "" | BODY_FRAME) => Some([0.0, 0.0, 0.0, 1.0]),
+                (None, _) => None,
+            },
             imu_frame: node.imu.frame_id.clone(),
             imu_frame_seen: None,
             enabled: true,
@@ -504,6 +491,25 @@ impl Supervisor {
     /// The most recent rejection, for diagnostics.
     pub fn last_rejection(&self) -> Option<&Rejection> {
         self.last_rejection.as_ref()
+    }
+
+    /// Whether the IMU mount still has to come from `/tf_static`.
+    pub fn needs_imu_mount(&self) -> bool {
+        self.imu_mount.is_none()
+    }
+
+    /// The `base_link` → IMU-frame rotation read from `/tf_static`: used for
+    /// every IMU message from now on (the config's, if it gave one, wins:
+    /// this is then ignored).
+    pub fn set_imu_mount_from_tf(&mut self, q: [f64; 4]) {
+        if self.imu_mount.is_none() {
+            self.imu_mount = Some(q);
+        }
+    }
+
+    /// The IMU frame the mount is for.
+    pub fn imu_frame(&self) -> &str {
+        &self.imu_frame
     }
 
     /// An IMU frame other than `[node.imu] frame_id`, if one was seen: the
@@ -741,6 +747,11 @@ impl Supervisor {
             ],
         )
         .and_then(|_| {
+            let Some(m) = self.imu_mount else {
+                return Err(Rejection::MountUnknown {
+                    frame: self.imu_frame.clone(),
+                });
+            };
             let norm = (q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w).sqrt();
             if norm < 0.5 {
                 return Err(Rejection::NoOrientation {
@@ -752,7 +763,6 @@ impl Supervisor {
             }
             // The IMU frame's orientation in the world, then the body's:
             // q_world_body = q_world_imu ⊗ q_body_imu*.
-            let m = self.imu_mount;
             let [x, y, z, w] = quat_mul(
                 [q.x / norm, q.y / norm, q.z / norm, q.w / norm],
                 [-m[0], -m[1], -m[2], m[3]],
@@ -844,7 +854,10 @@ impl Supervisor {
         let a = &imu.linear_acceleration;
         let t_s = self.monitor_time_s(arrival_ns);
         // Measured in the IMU frame; the observer wants the body's.
-        let f_body = rotate(self.imu_mount, [a.x, a.y, a.z]);
+        let Some(mount) = self.imu_mount else {
+            return Ok(());
+        };
+        let f_body = rotate(mount, [a.x, a.y, a.z]);
         match self.monitor.observe_specific_force(t_s, f_body) {
             Ok(()) => Ok(()),
             Err(reason) => {
@@ -1432,7 +1445,7 @@ mod tests {
         let mounted = NodeSettings {
             imu: rollguard_config::ImuMount {
                 frame_id: "imu_0_link".into(),
-                rpy_rad: rpy,
+                rpy_rad: Some(rpy),
             },
             ..NodeSettings::default()
         };
@@ -1445,11 +1458,43 @@ mod tests {
     }
 
     #[test]
+    fn an_imu_in_its_own_frame_is_refused_until_tf_static_gives_its_mount() {
+        let mut s = sup_with(NodeSettings {
+            imu: rollguard_config::ImuMount {
+                frame_id: "imu_0_link".into(),
+                rpy_rad: None,
+            },
+            ..NodeSettings::default()
+        });
+        assert!(s.needs_imu_mount());
+        // Mounted upside down (roll 180 deg), on level ground.
+        let flip = quat_from_rpy([std::f64::consts::PI, 0.0, 0.0]);
+        let m = imu_msg(flip, [0.0, 0.0, -9.81], "imu_0_link");
+        let e = s.on_imu_message(0, Some(0), &m).unwrap_err();
+        assert!(matches!(e, Rejection::MountUnknown { .. }), "{e}");
+        assert!(e.to_string().contains("tf_static"), "{e}");
+        s.set_imu_mount_from_tf(flip);
+        assert!(!s.needs_imu_mount());
+        s.on_command(MS, Some(MS), &msgs::Twist::planar(0.5, 0.0))
+            .unwrap();
+        s.on_odometry(MS, Some(MS), &msgs::Twist::planar(0.5, 0.0))
+            .unwrap();
+        s.on_imu_message(MS, Some(MS), &m).unwrap();
+        let t = s.tick(Now::same(2 * MS));
+        assert_eq!(t.fault, None);
+        assert_eq!(
+            t.publish,
+            Some(Twist::new(0.5, 0.0)),
+            "level ground, read as level"
+        );
+    }
+
+    #[test]
     fn an_imu_without_orientation_is_named_as_such_and_an_unexpected_frame_is_reported() {
         let mut s = sup_with(NodeSettings {
             imu: rollguard_config::ImuMount {
                 frame_id: "imu_0_link".into(),
-                rpy_rad: [0.0; 3],
+                rpy_rad: Some([0.0; 3]),
             },
             ..NodeSettings::default()
         });
@@ -1466,32 +1511,6 @@ mod tests {
             .tick(Now::same(MS))
             .reason_text()
             .contains("no valid imu message yet"));
-    }
-
-    #[test]
-    fn quaternion_helpers_match_hand_computed_rotations() {
-        // Yaw 90 deg takes x to y; roll 90 deg takes y to z.
-        let v = rotate(
-            quat_from_rpy([0.0, 0.0, std::f64::consts::FRAC_PI_2]),
-            [1.0, 0.0, 0.0],
-        );
-        assert!((v[0]).abs() < 1e-12 && (v[1] - 1.0).abs() < 1e-12 && v[2].abs() < 1e-12);
-        let v = rotate(
-            quat_from_rpy([std::f64::consts::FRAC_PI_2, 0.0, 0.0]),
-            [0.0, 1.0, 0.0],
-        );
-        assert!(v[0].abs() < 1e-12 && v[1].abs() < 1e-12 && (v[2] - 1.0).abs() < 1e-12);
-        // Fixed axes: roll first, then yaw. x -> (roll) x -> (yaw 90) y.
-        let v = rotate(
-            quat_from_rpy([
-                std::f64::consts::FRAC_PI_2,
-                0.0,
-                std::f64::consts::FRAC_PI_2,
-            ]),
-            [0.0, 1.0, 0.0],
-        );
-        // y -> (roll 90) z -> (yaw 90) z.
-        assert!(v[0].abs() < 1e-12 && v[1].abs() < 1e-12 && (v[2] - 1.0).abs() < 1e-12);
     }
 
     #[test]

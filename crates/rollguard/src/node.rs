@@ -154,8 +154,20 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
                     "/clock"
                 );
             }
+            let mount = match (node.imu.rpy_rad, node.imu.frame_id.as_str()) {
+                (Some(r), _) => format!(
+                    "at roll/pitch/yaw {:.1}/{:.1}/{:.1} deg in base_link (config)",
+                    r[0].to_degrees(),
+                    r[1].to_degrees(),
+                    r[2].to_degrees()
+                ),
+                (None, "" | "base_link") => "aligned with base_link".into(),
+                (None, f) => format!(
+                    "mounted as tf_static's base_link -> {f} says (refused until it is known)"
+                ),
+            };
             eprintln!(
-                "  idle command source: {}; IMU frame {} at roll/pitch/yaw {:.1}/{:.1}/{:.1} deg in base_link",
+                "  idle command source: {}; IMU frame {} {mount}",
                 match node.on_idle {
                     rollguard_config::IdlePolicy::Silent => format!(
                         "finish the stop, publish zero {} s, then nothing (twist_mux falls through)",
@@ -164,9 +176,6 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
                     rollguard_config::IdlePolicy::PublishZero => "publish zero every tick".into(),
                 },
                 if node.imu.frame_id.is_empty() { "(any)" } else { &node.imu.frame_id },
-                node.imu.rpy_rad[0].to_degrees(),
-                node.imu.rpy_rad[1].to_degrees(),
-                node.imu.rpy_rad[2].to_degrees(),
             );
         },
     )?;
