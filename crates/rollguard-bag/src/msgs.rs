@@ -177,14 +177,20 @@ pub fn decode_tf(
     )))
 }
 
-/// `rollguard_msgs/msg/MonitorState`: one monitor decision.
+/// The text of `rollguard_msgs/msg/MonitorState`, as the ament package in
+/// `ros/rollguard_msgs` defines it (the one source of truth: the node's
+/// serde struct, [`encode_monitor_state`] and the bag schema all follow it,
+/// and tests hold them to it).
+pub const MONITOR_STATE_MSG: &str =
+    include_str!("../../../ros/rollguard_msgs/msg/MonitorState.msg");
+
+/// `rollguard_msgs/msg/MonitorState`: one monitor decision. The schema is
+/// [`MONITOR_STATE_MSG`] verbatim, comments included (as rosbag2 embeds a
+/// `.msg` file), then its dependencies.
 pub fn monitor_state_type() -> MessageType {
     MessageType {
         name: "rollguard_msgs/msg/MonitorState",
-        definition: schema(
-            "std_msgs/Header header\nstring safety_class\nstring action\nfloat64 limit_scale\nfloat64 peak_index\nstring peak_side\nfloat64 output_peak_index\nfloat64 index_now\nfloat64 margin\nfloat64 time_to_limit_s\nstring reason_code\nstring reason\ngeometry_msgs/Twist command_in\ngeometry_msgs/Twist command_out\n",
-            &[HEADER, TIME, TWIST, VECTOR3],
-        ),
+        definition: schema(MONITOR_STATE_MSG, &[HEADER, TIME, TWIST, VECTOR3]),
     }
 }
 
