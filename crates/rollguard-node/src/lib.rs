@@ -32,3 +32,13 @@ pub mod msgs;
 pub mod replay;
 pub mod replay_report;
 pub mod supervisor;
+
+/// The ROS 2 distributions whose graph (node list, `ros2 param`, rqt) this
+/// build can join: ros2-client's GID layout is fixed at compile time, 16
+/// bytes for Iron and newer, 24 for Humble and older (feature `humble`).
+/// Topics match either way.
+pub const ROS_GRAPH_DISTROS: &str = if cfg!(feature = "humble") {
+    "Foxy, Galactic, Humble (24-byte GIDs, built with --features humble)"
+} else {
+    "Iron, Jazzy and newer (16-byte GIDs; build with --features humble for Humble)"
+};

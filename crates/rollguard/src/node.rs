@@ -124,6 +124,7 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
                 node.rate_hz,
                 ifaces.join(", ")
             );
+            eprintln!("  ROS 2 graph: {}", rollguard_node::ROS_GRAPH_DISTROS);
             let t = &node.topics;
             for (dir, topic, ty) in [
                 ("in ", &t.cmd_in, cmd_type),
