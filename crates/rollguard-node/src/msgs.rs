@@ -244,8 +244,10 @@ pub struct DiagnosticArray {
     pub status: Vec<DiagnosticStatus>,
 }
 
-/// `rollguard_msgs/MonitorState`: one tick's decision (the definition is in
-/// `rollguard_bag::msgs::monitor_state_type`).
+/// `rollguard_msgs/MonitorState`: one tick's decision. The definition, with
+/// every field's unit, is `ros/rollguard_msgs/msg/MonitorState.msg`
+/// (`rollguard_bag::msgs::MONITOR_STATE_MSG`); `tests/monitor_state_msg.rs`
+/// holds this struct's CDR to it.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[allow(missing_docs)]
 pub struct MonitorState {
