@@ -214,7 +214,7 @@ pub fn run(args: Vec<OsString>) -> Result<()> {
     );
     println!("  class     {}", d.class.as_str());
     println!(
-        "  action    {} -> output v {:.3} m/s, w {:.3} rad/s (kept {:.3})",
+        "  action    {} -> output v {:.3} m/s, w {:.3} rad/s (limit_scale {:.3}: 0 = the controlled stop, 1 = the command)",
         d.action.as_str(),
         d.output.v_mps,
         d.output.w_radps,

@@ -43,9 +43,11 @@ float64 margin
 # seconds; NaN when it does not within the horizon.
 float64 time_to_limit_s
 
-# Machine-readable reason. An input fault, when there is one:
-# "no_command", "no_odometry", "no_imu", "stale_command", "stale_odometry",
-# "stale_imu", "rejected_command". Otherwise the monitor's own: "safeable",
+# Machine-readable reason. "monitor_disabled" while the node's `enabled`
+# parameter is false (commands pass unchanged). An input fault, when there
+# is one: "no_command", "no_odometry", "no_imu", "stale_command",
+# "stale_odometry", "stale_imu", "rejected_command", "inactive" (lifecycle
+# state not active). Otherwise the monitor's own: "safeable",
 # "command_recoverable", "command_unrecoverable", "command_limited",
 # "unrecoverable", "cannot_stop_on_slope", "release_hold",
 # "acceleration_limited", "non_finite_input", "out_of_range_input",
@@ -63,5 +65,6 @@ geometry_msgs/Twist command_in
 
 # The monitor's output command, in the same units: what cmd_vel_out carries
 # on a tick the node publishes (with on_failure = "stop-publishing" it goes
-# silent on a fault while this still shows the fail-safe decision).
+# silent on a fault, and with on_idle = "silent" once an idle source's stop
+# is done, while this still shows the decision).
 geometry_msgs/Twist command_out
