@@ -153,6 +153,24 @@ impl BagWriter {
             })
     }
 
+    /// Writes a metadata record (MCAP `Metadata`: a name and string pairs;
+    /// `mcap info` and Foxglove show it): how the bag was made.
+    pub fn write_metadata(
+        &mut self,
+        name: &str,
+        entries: &BTreeMap<String, String>,
+    ) -> Result<(), BagError> {
+        self.writer
+            .write_metadata(&mcap::records::Metadata {
+                name: name.to_string(),
+                metadata: entries.clone(),
+            })
+            .map_err(|source| BagError::Mcap {
+                path: self.path.clone(),
+                source,
+            })
+    }
+
     /// Writes the summary and closes the file.
     pub fn finish(mut self) -> Result<(), BagError> {
         self.writer.finish().map_err(|source| BagError::Mcap {
@@ -185,6 +203,24 @@ pub struct BagTopic {
     pub type_name: String,
     /// The schema's definition (`ros2msg` text), as stored.
     pub definition: String,
+}
+
+/// A bag's metadata record: its name and string pairs.
+pub type BagMetadata = (String, BTreeMap<String, String>);
+
+/// At most this many metadata records are kept from a bag.
+pub const MAX_METADATA_RECORDS: usize = 64;
+
+/// Everything rollguard reads from a bag.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct BagContents {
+    /// Every message, in file order.
+    pub messages: Vec<BagMessage>,
+    /// The topics in the order they first appear.
+    pub topics: Vec<BagTopic>,
+    /// The metadata records (at most [`MAX_METADATA_RECORDS`]), in file
+    /// order.
+    pub metadata: Vec<BagMetadata>,
 }
 
 /// The largest record, and the largest chunk (compressed or decompressed),
@@ -221,12 +257,17 @@ pub fn read_bag(path: &Path) -> Result<Vec<BagMessage>, BagError> {
 /// the order they first appear. Chunks may be uncompressed, zstd or lz4
 /// (decoded in pure Rust).
 pub fn read_bag_with_topics(path: &Path) -> Result<(Vec<BagMessage>, Vec<BagTopic>), BagError> {
+    read_bag_contents(path).map(|c| (c.messages, c.topics))
+}
+
+/// Messages, topics and metadata of an MCAP file.
+pub fn read_bag_contents(path: &Path) -> Result<BagContents, BagError> {
     let p = path.display().to_string();
     let bytes = std::fs::read(path).map_err(|source| BagError::Io {
         path: p.clone(),
         source,
     })?;
-    read_bag_bytes(&p, &bytes)
+    read_bag_contents_bytes(&p, &bytes)
 }
 
 /// [`read_bag_with_topics`] on a bag already in memory; `name` names it in
@@ -237,6 +278,12 @@ pub fn read_bag_bytes(
     name: &str,
     bytes: &[u8],
 ) -> Result<(Vec<BagMessage>, Vec<BagTopic>), BagError> {
+    read_bag_contents_bytes(name, bytes).map(|c| (c.messages, c.topics))
+}
+
+/// [`read_bag_contents`] on a bag already in memory, bounded as
+/// [`read_bag_bytes`] is.
+pub fn read_bag_contents_bytes(name: &str, bytes: &[u8]) -> Result<BagContents, BagError> {
     if !is_mcap(bytes) {
         let found = bytes
             .iter()
@@ -316,7 +363,11 @@ pub fn read_bag_bytes(
             }
         }
     }
-    Ok((links.messages, links.topics))
+    Ok(BagContents {
+        messages: links.messages,
+        topics: links.topics,
+        metadata: links.metadata,
+    })
 }
 
 /// The records a bag's messages need (schemas, channels, messages, chunks,
@@ -329,7 +380,7 @@ fn parse_needed(
 ) -> Result<Option<mcap::records::Record<'_>>, mcap::McapError> {
     use mcap::records::op;
     match opcode {
-        op::SCHEMA | op::CHANNEL | op::MESSAGE | op::CHUNK | op::DATA_END => {
+        op::SCHEMA | op::CHANNEL | op::MESSAGE | op::CHUNK | op::DATA_END | op::METADATA => {
             mcap::parse_record(opcode, body).map(Some)
         }
         _ => Ok(None),
@@ -363,6 +414,7 @@ struct Links {
     channels: HashMap<u16, (String, u16)>,
     messages: Vec<BagMessage>,
     topics: Vec<BagTopic>,
+    metadata: Vec<BagMetadata>,
     past_data_end: bool,
 }
 
@@ -374,6 +426,9 @@ impl Links {
     ) -> Result<(), mcap::McapError> {
         use mcap::records::Record;
         match record {
+            Record::Metadata(m) if self.metadata.len() < MAX_METADATA_RECORDS => {
+                self.metadata.push((m.name, m.metadata));
+            }
             Record::Schema { header, data } => {
                 if header.id == 0 {
                     return Err(mcap::McapError::InvalidSchemaId);

@@ -19,6 +19,7 @@ mod compression;
 pub mod msgs;
 
 pub use bag::{
-    is_mcap, is_mcap_file, read_bag, read_bag_bytes, read_bag_with_topics, BagError, BagMessage,
-    BagTopic, BagWriter, MAX_RECORD_BYTES,
+    is_mcap, is_mcap_file, read_bag, read_bag_bytes, read_bag_contents, read_bag_contents_bytes,
+    read_bag_with_topics, BagContents, BagError, BagMessage, BagMetadata, BagTopic, BagWriter,
+    MAX_METADATA_RECORDS, MAX_RECORD_BYTES,
 };

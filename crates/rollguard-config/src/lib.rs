@@ -20,6 +20,7 @@ pub mod files;
 mod monitor_file;
 mod node_file;
 mod platform_file;
+mod write;
 
 pub use files::{
     check_file, read_text, Num, ReadError, MAX_BAG_BYTES, MAX_CSV_BYTES, MAX_TOML_BYTES,
@@ -33,6 +34,7 @@ pub use node_file::{
     RawFailurePolicy, RawIdlePolicy, RawImu, RawNode, RawTimeouts, RawTopics, Timeouts, Topics,
 };
 pub use platform_file::{parse_platform, RawPlatformFile};
+pub use write::{platform_text, settings_text};
 
 use std::path::Path;
 

@@ -4,12 +4,13 @@
 //! `slope` → `base_link`) and `/rollguard/state` (every decision). Foxglove
 //! and rosbags open it; `rollguard calibrate` will read it.
 
+use std::collections::BTreeMap;
 use std::path::Path;
 
 use rollguard_bag::msgs::{self, MonitorState};
 use rollguard_bag::{BagError, BagWriter};
 
-use crate::trial::TrialResult;
+use crate::trial::{TrialResult, TrialSpec};
 
 /// Topic names, as the ROS node uses them.
 pub const TOPICS: [&str; 6] = [
@@ -21,9 +22,56 @@ pub const TOPICS: [&str; 6] = [
     "/rollguard/state",
 ];
 
-/// Writes `result.trace` (the trial must have been run with a trace).
-pub fn write_bag(path: &Path, result: &TrialResult) -> Result<usize, BagError> {
+/// The name of the metadata record that says how a bag was made.
+pub const METADATA_NAME: &str = "rollguard";
+
+/// How a trial's bag was made, for its `rollguard` metadata record:
+/// `monitor` (off, paper, brake, limit), `platform_name`, and, for a
+/// monitored trial, `platform_toml` and `monitor_toml`, the monitor's
+/// platform and settings as file text that reads back to the same values
+/// (`rollguard replay` uses them unless told otherwise), with `scenario`,
+/// `trial` and the `rollguard_version`.
+pub fn metadata(
+    spec: &TrialSpec,
+    platform_name: &str,
+    scenario: &str,
+    trial: usize,
+) -> BTreeMap<String, String> {
+    let mut m = BTreeMap::new();
+    m.insert("monitor".into(), spec.monitor.as_str().into());
+    m.insert("platform_name".into(), platform_name.into());
+    m.insert("scenario".into(), scenario.into());
+    m.insert("trial".into(), trial.to_string());
+    m.insert(
+        "rollguard_version".into(),
+        env!("CARGO_PKG_VERSION").to_string(),
+    );
+    if let Some(settings) = spec.effective_settings() {
+        m.insert(
+            "platform_toml".into(),
+            rollguard_config::platform_text(
+                platform_name,
+                "the monitor's platform of a rollguard sim recording",
+                &spec.monitor_platform,
+            ),
+        );
+        m.insert(
+            "monitor_toml".into(),
+            rollguard_config::settings_text(&settings),
+        );
+    }
+    m
+}
+
+/// Writes `result.trace` (the trial must have been run with a trace) and
+/// the `metadata` record ([`metadata`]).
+pub fn write_bag(
+    path: &Path,
+    result: &TrialResult,
+    metadata: &BTreeMap<String, String>,
+) -> Result<usize, BagError> {
     let mut bag = BagWriter::create(path)?;
+    bag.write_metadata(METADATA_NAME, metadata)?;
     bag.add_topic("/cmd_vel_in", &msgs::twist_stamped_type())?;
     bag.add_topic("/cmd_vel_out", &msgs::twist_stamped_type())?;
     bag.add_topic("/odom", &msgs::odometry_type())?;

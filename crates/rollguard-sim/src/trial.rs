@@ -176,25 +176,29 @@ pub enum TrialError {
     Monitor(#[from] rollguard_core::SetupError),
 }
 
+impl TrialSpec {
+    /// The settings the trial's monitor runs with (`None` unmonitored):
+    /// paper mode uses the paper's, with this trial's latency.
+    pub fn effective_settings(&self) -> Option<Settings> {
+        match self.monitor.mode()? {
+            Mode::Paper => Some(Settings {
+                latency_s: self.monitor_settings.latency_s,
+                ..Settings::paper()
+            }),
+            mode => Some(Settings {
+                mode,
+                ..self.monitor_settings
+            }),
+        }
+    }
+}
+
 /// Runs one trial.
 pub fn run_trial(spec: &TrialSpec) -> Result<TrialResult, TrialError> {
     let wall = Instant::now();
-    let mut monitor = match spec.monitor.mode() {
+    let mut monitor = match spec.effective_settings() {
         None => None,
-        Some(Mode::Paper) => {
-            let s = Settings {
-                latency_s: spec.monitor_settings.latency_s,
-                ..Settings::paper()
-            };
-            Some(Monitor::new(spec.monitor_platform, s)?)
-        }
-        Some(mode) => Some(Monitor::new(
-            spec.monitor_platform,
-            Settings {
-                mode,
-                ..spec.monitor_settings
-            },
-        )?),
+        Some(s) => Some(Monitor::new(spec.monitor_platform, s)?),
     };
     let dt = spec.physics.dt_s;
     let mut world = World::new(&spec.truth_platform, spec.physics, spec.start_yaw_rad);

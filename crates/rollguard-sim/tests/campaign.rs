@@ -246,11 +246,23 @@ const GOLDEN: (bool, &str, &str, u64) = (false, "14.466613", "17.003801", 9940);
 #[test]
 fn recorded_bag_reads_back_with_every_topic() {
     let s = small_paper(1);
-    let r = run_trial(&spec_for(&s, &s.trials[0], MonitorChoice::Brake, true)).unwrap();
+    let spec = spec_for(&s, &s.trials[0], MonitorChoice::Brake, true);
+    let r = run_trial(&spec).unwrap();
     let dir = std::env::temp_dir().join(format!("rollguard-bag-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("trial.mcap");
-    let n = rollguard_sim::record::write_bag(&path, &r).unwrap();
+    let made = rollguard_sim::record::metadata(&spec, &s.trials[0].platform_name, &s.name, 0);
+    let n = rollguard_sim::record::write_bag(&path, &r, &made).unwrap();
+    // How it was made reads back: the monitor's platform and settings,
+    // value for value (issue 16.4: replay uses them).
+    let contents = rollguard_bag::read_bag_contents(&path).unwrap();
+    let (name, m) = &contents.metadata[0];
+    assert_eq!(name, rollguard_sim::record::METADATA_NAME);
+    assert_eq!(m["monitor"], "brake");
+    let platform = rollguard_config::parse_platform("bag", &m["platform_toml"]).unwrap();
+    assert_eq!(platform.platform, spec.monitor_platform);
+    let settings = rollguard_config::parse_settings("bag", &m["monitor_toml"]).unwrap();
+    assert_eq!(Some(settings), spec.effective_settings());
     let bytes = std::fs::read(&path).unwrap();
     let mut counts = std::collections::BTreeMap::new();
     let mut first_cmd = None;

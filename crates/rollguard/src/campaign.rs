@@ -386,11 +386,13 @@ pub fn run_sim(argv: Vec<OsString>) -> Result<()> {
             scenario.trials.len()
         ))
     })?;
-    let r = run_trial(&spec_for(&scenario, t, mode, log.is_some()))?;
+    let spec = spec_for(&scenario, t, mode, log.is_some());
+    let r = run_trial(&spec)?;
     let logged = match &log {
         Some(path) => {
             let mut written = Outputs::new(&inputs, "--log");
-            let n = rollguard_sim::record::write_bag(&written.stage(path)?, &r)
+            let made = rollguard_sim::record::metadata(&spec, &t.platform_name, &scenario.name, k);
+            let n = rollguard_sim::record::write_bag(&written.stage(path)?, &r, &made)
                 .with_context(|| format!("writing {}", path.display()))?;
             written.commit()?;
             Some(n)

@@ -17,6 +17,11 @@ USAGE:
     rollguard replay BAG.mcap [--platform NAME|FILE] [--config monitor.toml]
                      [--out DIR] [--json]
 
+The platform and the monitor settings are the bag's own when it says how it
+was made (`rollguard sim --log` records them in a `rollguard` metadata
+record); --platform and --config override them; else `husky` and the
+defaults.
+
 Feeds the bag's commands (cmd_vel_in: TwistStamped or Twist), odometry (odom)
 and IMU (imu) through the same supervisor and Monitor::step the node runs,
 in log-time order, ticking on every command and at the node's rate. Topic
@@ -75,7 +80,7 @@ fn folder_name(bag: &std::path::Path) -> String {
 pub fn run(argv: Vec<OsString>) -> Result<()> {
     let mut p = lexopt::Parser::from_args(argv);
     let (mut bag, mut platform, mut config, mut out, mut as_json) =
-        (None, "husky".to_string(), None, None, false);
+        (None, None::<String>, None, None, false);
     while let Some(opt) = args::next(&mut p)? {
         if let args::Opt::Value(v) = &opt {
             if bag.is_some() {
@@ -86,7 +91,7 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
         }
         let n = args::long_name(&opt)?;
         match n.as_str() {
-            "platform" => platform = args::string(&mut p, &n)?,
+            "platform" => platform = Some(args::string(&mut p, &n)?),
             "config" => config = Some(args::string(&mut p, &n)?),
             "out" => out = Some(PathBuf::from(args::string(&mut p, &n)?)),
             "json" => as_json = true,
@@ -100,14 +105,20 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
     let Some(bag) = bag else {
         return Err(UsageError(format!("missing BAG.mcap\n\n{HELP}")).into());
     };
-    let loaded = rollguard_config::load_platform(&platform)?;
-    let file = rollguard_config::load_monitor_file_or_default(
+    // What the command line names is checked before the bag is read.
+    let given_platform = platform
+        .as_deref()
+        .map(rollguard_config::load_platform)
+        .transpose()?;
+    let mut file = rollguard_config::load_monitor_file_or_default(
         config.as_deref().map(std::path::Path::new),
     )?;
     let out = out.unwrap_or_else(|| PathBuf::from("out/replay").join(folder_name(&bag)));
     let mut inputs = Inputs::default();
     inputs.add(&bag);
-    inputs.add(std::path::Path::new(&platform));
+    if let Some(p) = &platform {
+        inputs.add(std::path::Path::new(p));
+    }
     if let Some(c) = &config {
         inputs.add(std::path::Path::new(c));
     }
@@ -117,8 +128,38 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
     let started = std::time::Instant::now();
     // An unreadable or malformed bag is a bad input file (exit 2); its
     // message names the path.
-    let (messages, topics) =
-        rollguard_bag::read_bag_with_topics(&bag).map_err(|e| UsageError(e.to_string()))?;
+    let contents = rollguard_bag::read_bag_contents(&bag).map_err(|e| UsageError(e.to_string()))?;
+    // How the bag was made (`rollguard sim --log` records it): its monitor's
+    // platform and settings, unless the command line says otherwise.
+    let made = contents
+        .metadata
+        .iter()
+        .find(|(name, _)| name == rollguard_sim::record::METADATA_NAME)
+        .map(|(_, m)| m);
+    let from_bag = |key: &str| made.and_then(|m| m.get(key));
+    let (loaded, platform_from) = match (given_platform, from_bag("platform_toml")) {
+        (Some(p), _) => (p, "--platform"),
+        (None, Some(text)) => (
+            rollguard_config::parse_platform(
+                &format!("{} (metadata: platform_toml)", bag.display()),
+                text,
+            )?,
+            "the bag's metadata",
+        ),
+        (None, None) => (rollguard_config::load_platform("husky")?, "the default"),
+    };
+    let settings_from = match (&config, from_bag("monitor_toml")) {
+        (Some(_), _) => "--config",
+        (None, Some(text)) => {
+            file.monitor = rollguard_config::parse_settings(
+                &format!("{} (metadata: monitor_toml)", bag.display()),
+                text,
+            )?;
+            "the bag's metadata"
+        }
+        (None, None) => "the defaults",
+    };
+    let (messages, topics) = (contents.messages, contents.topics);
     let r = rollguard_node::replay::replay(&messages, loaded.platform, file.monitor, &file.node)
         .map_err(|e| {
             UsageError(format!(
@@ -140,7 +181,9 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
     let summary = json!({
         "bag": bag.display().to_string(),
         "platform": loaded.name,
+        "platform_from": platform_from,
         "mode": file.monitor.mode.as_str(),
+        "settings_from": settings_from,
         "topics": {"command": r.topics[0], "odometry": r.topics[1], "imu": r.topics[2]},
         "duration_s": duration_s,
         "ticks": r.ticks.len(),
@@ -182,7 +225,7 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
         return Ok(());
     }
     println!(
-        "rollguard replay: {} ({:.1} s, {} ticks), {} ({}), mode {}",
+        "rollguard replay: {} ({:.1} s, {} ticks), {} ({}, from {platform_from}), mode {} (settings from {settings_from})",
         bag.display(),
         duration_s,
         r.ticks.len(),
