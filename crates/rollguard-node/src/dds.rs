@@ -937,35 +937,39 @@ pub fn run(
                 }
             }
         }
-        serve_enable(&enable_srv, &node);
-        serve_enable(&toggle_srv, &node);
-        if life.serve(arrival().ros_ns) {
-            sup.set_active(life.state == State::Active);
-        }
-        let asked = requested(&node, start);
-        if asked != last_requested {
-            if asked.enabled != sup.enabled() {
-                sup.set_enabled(asked.enabled);
-                eprintln!(
-                    "rollguard node: {}",
-                    if asked.enabled {
-                        "enabled: commands are monitored"
-                    } else {
-                        "DISABLED: commands pass unchanged"
-                    }
-                );
+        // Services and parameters on the timer's ticks only (50 Hz): a
+        // command flood must not multiply their cost.
+        if timer_due {
+            serve_enable(&enable_srv, &node);
+            serve_enable(&toggle_srv, &node);
+            if life.serve(arrival().ros_ns) {
+                sup.set_active(life.state == State::Active);
             }
-            if asked.settings != last_requested.settings {
-                match sup.request_settings(asked.settings) {
-                    Ok(()) => eprintln!(
-                        "rollguard node: mode {}, rho_max {} asked for; in force once the command source is idle and the output zero",
-                        asked.settings.mode.as_str(),
-                        asked.settings.rho_max
-                    ),
-                    Err(e) => eprintln!("rollguard node: settings refused: {e:?}"),
+            let asked = requested(&node, start);
+            if asked != last_requested {
+                if asked.enabled != sup.enabled() {
+                    sup.set_enabled(asked.enabled);
+                    eprintln!(
+                        "rollguard node: {}",
+                        if asked.enabled {
+                            "enabled: commands are monitored"
+                        } else {
+                            "DISABLED: commands pass unchanged"
+                        }
+                    );
                 }
+                if asked.settings != last_requested.settings {
+                    match sup.request_settings(asked.settings) {
+                        Ok(()) => eprintln!(
+                            "rollguard node: mode {}, rho_max {} asked for; in force once the command source is idle and the output zero",
+                            asked.settings.mode.as_str(),
+                            asked.settings.rho_max
+                        ),
+                        Err(e) => eprintln!("rollguard node: settings refused: {e:?}"),
+                    }
+                }
+                last_requested = asked;
             }
-            last_requested = asked;
         }
         let now = arrival();
         let tick = sup.tick(now);
