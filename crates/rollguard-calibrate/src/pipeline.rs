@@ -26,6 +26,12 @@ pub struct Options {
     pub quantile: f64,
     /// Multiplier on the fitted envelope.
     pub safety_factor: f64,
+    /// Fit the controller track multiplier from the realised/commanded
+    /// turn rate. Off when the logs' commands were mapped onto the base
+    /// platform's own controller (the logging robot's controller differed
+    /// from the one the platform file describes): then the base file's
+    /// multiplier is the controller, and the realised gain only checks it.
+    pub fit_multiplier: bool,
 }
 
 impl Default for Options {
@@ -37,6 +43,7 @@ impl Default for Options {
             skip_s: 1.0,
             quantile: 1.0,
             safety_factor: 1.0,
+            fit_multiplier: true,
         }
     }
 }
@@ -203,19 +210,128 @@ fn fit_channel<'a>(
     Some((envelope, heldout))
 }
 
+/// The steps of one log with `opt`'s filter settings and wheel radius.
+pub fn log_steps(rows: &[Row], opt: &Options) -> Result<Vec<Step>, SavGolError> {
+    steps(
+        rows,
+        opt.wheel_radius_m,
+        opt.window,
+        opt.speed_window,
+        opt.skip_s,
+    )
+}
+
+/// Whether a β fit says the ground truth saw the robot turn: β within the
+/// platform-file range [0.5, 4] × `track_m` and R² ≥ 0.5. A log with the
+/// wheels off the ground has wheels that turn and a pose that does not.
+pub fn plausible_beta(fit: &(f64, f64, f64), track_m: f64) -> bool {
+    fit.0 >= 0.5 * track_m && fit.0 <= 4.0 * track_m && fit.2 >= 0.5
+}
+
+/// What one log's ground truth says about the turning.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TruthSight {
+    /// Steps with |ω_c| ≥ 0.1 rad/s.
+    pub turning_steps: usize,
+    /// β fitted over those steps: (β m, RMS rad/s, R²), if any.
+    pub beta_all: Option<(f64, f64, f64)>,
+    /// Whether that fit (or the in-place one) is plausible.
+    pub sees_turn: bool,
+}
+
+/// Whether the ground truth of `steps` (one log) sees the robot turn.
+pub fn truth_sight(steps: &[Step], track_m: f64) -> TruthSight {
+    let turning: Vec<&Step> = steps.iter().filter(|s| s.cmd.1.abs() >= 0.1).collect();
+    let in_place = fit_beta(turning.iter().copied().filter(|s| s.cmd.0.abs() <= 0.1));
+    let beta_all = fit_beta(turning.iter().copied());
+    TruthSight {
+        turning_steps: turning.len(),
+        beta_all,
+        sees_turn: in_place.is_some_and(|b| plausible_beta(&b, track_m))
+            || beta_all.is_some_and(|b| plausible_beta(&b, track_m)),
+    }
+}
+
+/// One log of a fit over several: its name and its steps (from
+/// [`log_steps`], with that log's own wheel radius and command mapping).
+#[derive(Clone, Debug, PartialEq)]
+pub struct LogSteps {
+    /// The log's name (its path), for messages.
+    pub name: String,
+    /// Its steps.
+    pub steps: Vec<Step>,
+}
+
+/// A fit over several logs, with which logs fed it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LogsCalibration {
+    /// The fit over the logs whose truth sees the turning (over all logs if
+    /// none does, when it is the base platform's β and says so).
+    pub calibration: Calibration,
+    /// Per log, in order: its name and what its truth says.
+    pub sight: Vec<(String, TruthSight)>,
+}
+
+impl LogsCalibration {
+    /// Names of the logs kept out of the β and envelope fit because their
+    /// truth does not see the robot turn (empty when every log is blind:
+    /// then all of them were fitted, and nothing plausible came out).
+    pub fn excluded(&self) -> Vec<&str> {
+        if self.sight.iter().all(|(_, s)| !s.sees_turn) {
+            return Vec::new();
+        }
+        self.sight
+            .iter()
+            .filter(|(_, s)| !s.sees_turn)
+            .map(|(n, _)| n.as_str())
+            .collect()
+    }
+}
+
+/// Runs the calibration of `base` over several logs. A log whose ground
+/// truth does not see the robot turn (the wheels spun in the air) would
+/// drag β's R² below zero and the envelope up to the commanded turn rate:
+/// it is kept out of the β, multiplier and envelope fits and reported in
+/// [`LogsCalibration::sight`]. There is no powertrain fit yet that such a
+/// log could feed.
+pub fn calibrate_logs(
+    logs: &[LogSteps],
+    base: &Platform,
+    opt: &Options,
+) -> Result<LogsCalibration, CalibrationError> {
+    let track = base.geometry.track_m;
+    let sight: Vec<(String, TruthSight)> = logs
+        .iter()
+        .map(|l| (l.name.clone(), truth_sight(&l.steps, track)))
+        .collect();
+    let any_sees = sight.iter().any(|(_, s)| s.sees_turn);
+    let all: Vec<Step> = logs
+        .iter()
+        .zip(&sight)
+        .filter(|(_, (_, s))| s.sees_turn || !any_sees)
+        .flat_map(|(l, _)| l.steps.iter().cloned())
+        .collect();
+    Ok(LogsCalibration {
+        calibration: calibrate_steps(all, base, opt)?,
+        sight,
+    })
+}
+
 /// Runs the calibration of `base` on `rows`.
 pub fn calibrate(
     rows: &[Row],
     base: &Platform,
     opt: &Options,
 ) -> Result<Calibration, CalibrationError> {
-    let all = steps(
-        rows,
-        opt.wheel_radius_m,
-        opt.window,
-        opt.speed_window,
-        opt.skip_s,
-    )?;
+    calibrate_steps(log_steps(rows, opt)?, base, opt)
+}
+
+/// Runs the calibration of `base` on steps already cut from logs.
+pub fn calibrate_steps(
+    all: Vec<Step>,
+    base: &Platform,
+    opt: &Options,
+) -> Result<Calibration, CalibrationError> {
     let turning: Vec<&Step> = all.iter().filter(|s| s.cmd.1.abs() >= 0.1).collect();
     if turning.len() < 4 {
         return Err(CalibrationError::TooFewSteps(turning.len()));
@@ -231,7 +347,7 @@ pub fn calibrate(
     // (positive β within the platform-file range, R² ≥ 0.5); a log with the
     // wheels off the ground has none, and β stays the base platform's.
     let track = base.geometry.track_m;
-    let plausible = |b: &(f64, f64, f64)| b.0 >= 0.5 * track && b.0 <= 4.0 * track && b.2 >= 0.5;
+    let plausible = |b: &(f64, f64, f64)| plausible_beta(b, track);
     let chosen = beta_in_place
         .filter(plausible)
         .or(beta_all.filter(plausible));
@@ -250,7 +366,7 @@ pub fn calibrate(
     let mut platform = *base;
     platform.kinematics.beta_m = beta_m;
     let controller_track_multiplier = turn_rate_gain
-        .filter(|_| beta_fitted)
+        .filter(|_| beta_fitted && opt.fit_multiplier)
         .map(|k| k * beta_m / base.geometry.track_m)
         .filter(|m| (0.5..=4.0).contains(m));
     if let Some(m) = controller_track_multiplier {
@@ -385,7 +501,12 @@ pub fn fitted_platform_text(base_text: &str, c: &Calibration, provenance: &str) 
     let e = c.envelope.coefficients;
     let sv = c.speed_envelope.coefficients;
     let mut out = format!(
-        "# Fitted by `rollguard calibrate` from {provenance}.\n# beta_m, controller_track_multiplier and turn_rate_vs_w are fitted (model RMS {:.4} rad/s, held-out coverage {:.3});\n# turn_rate_vs_v is zeroed because the fitted envelope already covers the data in |w_c|.\n{}",
+        "# Fitted by `rollguard calibrate` from {provenance}.\n# {} (model RMS {:.4} rad/s, held-out coverage {:.3});\n# turn_rate_vs_v is zeroed because the fitted envelope already covers the data in |w_c|.\n{}",
+        if c.controller_track_multiplier.is_some() {
+            "beta_m, controller_track_multiplier and turn_rate_vs_w are fitted"
+        } else {
+            "beta_m and turn_rate_vs_w are fitted, controller_track_multiplier is the base file's"
+        },
         c.model.rms_radps,
         c.heldout_coverage,
         if c.speed_envelope_used {
@@ -422,4 +543,75 @@ pub fn fitted_platform_text(base_text: &str, c: &Calibration, provenance: &str) 
         out.push('\n');
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Steps of a robot turning at (u_R − u_L)/`beta` (or, in the air, not
+    /// at all while its wheels spin), eight commands, 20 points each.
+    fn log(name: &str, beta: Option<f64>) -> LogSteps {
+        let cmds = [
+            (0.0, 0.5),
+            (0.0, -1.0),
+            (0.5, 0.3),
+            (0.5, -0.6),
+            (0.3, 0.0),
+            (0.8, 0.8),
+            (0.0, 0.2),
+            (0.2, -0.4),
+        ];
+        let steps = cmds
+            .iter()
+            .enumerate()
+            .map(|(i, &(v, w))| {
+                let du: Vec<f64> = (0..20)
+                    .map(|k| 1.05 * w + 0.01 * ((k * 7 + i) % 5) as f64)
+                    .collect();
+                Step {
+                    id: i as i64,
+                    part: 0,
+                    cmd: (v, w),
+                    t_s: (0..20).map(|k| 1.0 + 0.1 * k as f64).collect(),
+                    w_measured: du
+                        .iter()
+                        .enumerate()
+                        .map(|(k, d)| beta.map_or(0.002 * (k % 3) as f64, |b| d / b))
+                        .collect(),
+                    du_mps: du,
+                    v_measured: vec![v; 20],
+                }
+            })
+            .collect();
+        LogSteps {
+            name: name.into(),
+            steps,
+        }
+    }
+
+    #[test]
+    fn a_log_whose_truth_cannot_see_the_turn_is_kept_out_in_either_order() {
+        let base = rollguard_core::presets::husky();
+        let opt = Options::default();
+        let (ground, air) = (log("ground", Some(1.05)), log("air", None));
+        let alone = calibrate_logs(std::slice::from_ref(&ground), &base, &opt).unwrap();
+        assert!(alone.calibration.beta_fitted && alone.excluded().is_empty());
+        for logs in [[ground.clone(), air.clone()], [air.clone(), ground.clone()]] {
+            let fit = calibrate_logs(&logs, &base, &opt).unwrap();
+            assert_eq!(fit.excluded(), vec!["air"]);
+            let c = &fit.calibration;
+            assert!(
+                c.beta_fitted && (c.beta_m - 1.05).abs() < 1e-9,
+                "{}",
+                c.beta_m
+            );
+            assert_eq!(c.envelope, alone.calibration.envelope);
+            assert_eq!(c.step_count, 8);
+        }
+        // Only blind logs: fitted over all, nothing plausible, nothing excluded.
+        let fit = calibrate_logs(&[air], &base, &opt).unwrap();
+        assert!(!fit.calibration.beta_fitted && fit.excluded().is_empty());
+        assert!(!fit.sight[0].1.sees_turn);
+    }
 }

@@ -2,12 +2,16 @@
 //! user's data — Table 2 (measured vs estimated mean turn rate per step),
 //! Table 3 (MSE and maximum point-wise difference per step), Figure 2
 //! (estimated and measured turn rate over time), the fitted Eq. 11 curve over
-//! the per-step maxima, and the held-out coverage.
+//! the per-step maxima, and the held-out coverage; and the `--check` report
+//! of a fixed platform file on logs.
 
 use std::fmt::Write as _;
 
 use rollguard_plot::{Axes, Svg, PALETTE};
 
+use rollguard_core::Platform;
+
+use crate::check::CheckScore;
 use crate::pipeline::Calibration;
 
 /// Figure 2: measured, model and Eq. 1 turn rate over time for step `k`.
@@ -221,6 +225,142 @@ pub fn markdown(c: &Calibration, source: &str, figures: &[(String, String)]) -> 
     let _ = writeln!(m, "\n## Figures\n");
     for (file, caption) in figures {
         let _ = writeln!(m, "![{caption}]({file})\n\n{caption}\n");
+    }
+    m
+}
+
+/// The `--check` plot: each step's largest error over |ω_c| (black inside
+/// its bound, vermilion outside) and the file's turn-rate bound at v = 0
+/// and at the top speed (the bound also grows with |v_c|).
+pub fn check_svg(score: &CheckScore, platform: &Platform, what: &str) -> String {
+    let mut svg = Svg::new(620.0, 320.0);
+    let eb = platform.error_bounds;
+    let (v_max, w_max) = (platform.limits.v_max_mps, platform.limits.w_max_radps);
+    let x_max = score
+        .steps
+        .iter()
+        .map(|s| s.cmd.1.abs())
+        .fold(w_max, f64::max);
+    let ymax = score
+        .steps
+        .iter()
+        .map(|s| s.max_error_radps.max(s.bound_radps))
+        .chain([eb.turn_rate_radps(v_max, x_max)])
+        .filter(|y| y.is_finite())
+        .fold(0.0, f64::max)
+        * 1.1;
+    let ax = Axes {
+        px: (70.0, 40.0, 500.0, 220.0),
+        x: (0.0, x_max),
+        y: (0.0, ymax.max(1e-3)),
+    };
+    ax.draw(
+        &mut svg,
+        &format!("the file's turn-rate bound against each step's largest error ({what})"),
+        "|commanded turn rate|, rad/s",
+        "|error|, rad/s",
+        4,
+        5,
+    );
+    for (v, colour) in [(0.0, PALETTE[2]), (v_max, PALETTE[5])] {
+        let curve: Vec<(f64, f64)> = (0..=50)
+            .map(|i| x_max * i as f64 / 50.0)
+            .map(|x| (ax.sx(x), ax.sy(eb.turn_rate_radps(v, x))))
+            .collect();
+        svg.polyline(&curve, colour, 1.5);
+    }
+    for s in &score.steps {
+        let out = s.inside < s.points;
+        let y = s.max_error_radps.min(ymax);
+        svg.rect(
+            ax.sx(s.cmd.1.abs()) - 2.5,
+            ax.sy(y) - 2.5,
+            5.0,
+            5.0,
+            if out { PALETTE[4] } else { PALETTE[0] },
+            0.9,
+        );
+    }
+    svg.text(
+        570.0,
+        300.0,
+        "bound at v = 0 (blue) and at v_max (pink); steps inside (black), outside (vermilion)",
+        10.0,
+        "end",
+    );
+    svg.finish()
+}
+
+/// The `--check` report: the file's model and bound, per-log and overall
+/// scores, and the per-step verdicts. `logs` holds each log's name, score
+/// and, for a log not scored, why.
+pub fn check_markdown(
+    platform_name: &str,
+    platform: &Platform,
+    logs: &[(&str, &CheckScore, Option<String>)],
+    overall: &CheckScore,
+    figure: &str,
+) -> String {
+    let mut m = String::new();
+    let eb = platform.error_bounds;
+    let (a, b) = (eb.turn_rate_vs_w, eb.turn_rate_vs_v);
+    let _ = writeln!(
+        m,
+        "# Check of a platform file on logs\n\nPlatform: {platform_name}, scored as written (nothing refitted): β {:.4} m, controller track multiplier {:.4}, turn-rate bound {:.5}·ω² + {:.5}·|ω| + {:.5} + {:.5}·v² + {:.5}·|v| + {:.5} rad/s.\n",
+        platform.kinematics.beta_m,
+        platform.kinematics.controller_track_multiplier,
+        a.c2, a.c1, a.c0, b.c2, b.c1, b.c0
+    );
+    let _ = writeln!(m, "## Scores\n\nPoint coverage: points with |ω_meas − ω_model| ≤ the bound at the step's command. Step coverage: steps with every point inside. Worst ratio: the largest error over its bound (the factor on the bound that contains every point). RMS against the truth, rad/s. Mean bound: the bound's mean half-width over the points, rad/s.\n\n| log | steps | points | point coverage | step coverage | worst ratio (step) | RMS command | RMS Eq. 1 | RMS model | mean bound |\n|---|---|---|---|---|---|---|---|---|---|");
+    let line = |m: &mut String, name: &str, c: &CheckScore| {
+        let _ = writeln!(
+            m,
+            "| {name} | {} | {} | {:.4} | {:.4} | {:.3} ({}) | {:.4} | {:.4} | {:.4} | {:.4} |",
+            c.steps.len(),
+            c.points,
+            c.point_coverage,
+            c.step_coverage,
+            c.worst_step_ratio,
+            c.worst_step.as_deref().unwrap_or("–"),
+            c.command.rms_radps,
+            c.kinematic.rms_radps,
+            c.model.rms_radps,
+            c.mean_bound_radps
+        );
+    };
+    for (name, c, why) in logs {
+        match why {
+            None => line(&mut m, name, c),
+            Some(w) => {
+                let _ = writeln!(m, "| {name} | {w} | | | | | | | | |");
+            }
+        }
+    }
+    line(&mut m, "**overall**", overall);
+    let _ = writeln!(
+        m,
+        "\n![the bound against each step's largest error]({figure})\n"
+    );
+    for (name, c, why) in logs {
+        if why.is_some() {
+            continue;
+        }
+        let _ = writeln!(m, "## Steps of {name}\n\n| step | v_c, m/s | ω_c, rad/s | bound, rad/s | max error, rad/s | ratio | points inside |\n|---|---|---|---|---|---|---|");
+        for s in &c.steps {
+            let _ = writeln!(
+                m,
+                "| {} | {:.3} | {:.3} | {:.4} | {:.4} | {:.3} | {}/{} |",
+                s.label,
+                s.cmd.0,
+                s.cmd.1,
+                s.bound_radps,
+                s.max_error_radps,
+                s.ratio(),
+                s.inside,
+                s.points
+            );
+        }
+        let _ = writeln!(m);
     }
     m
 }
