@@ -404,7 +404,17 @@ fn the_ros2_husky_preset_assumes_no_more_than_the_ros2_controller_gives() {
     assert!(l.yaw_brake_decel_radps2 <= l.yaw_accel_max_radps2);
     assert_eq!(ros2.geometry, ros1.geometry);
     assert_eq!(ros2.mass, ros1.mass);
-    assert_eq!(ros2.kinematics, ros1.kinematics);
+    // The controller's multiplier is the same; β and the error bounds are
+    // fitted on the real Husky logs (the file's [FIT]), not the paper's Jackal.
+    assert_eq!(
+        ros2.kinematics.controller_track_multiplier,
+        ros1.kinematics.controller_track_multiplier
+    );
+    assert!(
+        ros2.error_bounds.turn_rate_vs_w.c0 > 10.0 * ros1.error_bounds.turn_rate_vs_w.c0,
+        "{:?}",
+        ros2.error_bounds
+    );
     // ROS 1 husky_control's 3 m/s^2 is not what the ROS 2 robot can brake.
     assert_eq!(ros1.limits.accel_max_mps2, 3.0);
 }
