@@ -5,7 +5,9 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use rollguard_calibrate::log::{read_bag, read_csv, ColumnMap};
-use rollguard_calibrate::pipeline::{calibrate, fitted_platform_text, Options};
+use rollguard_calibrate::pipeline::{
+    calibrate_logs, fitted_platform_text, log_steps, LogSteps, Options,
+};
 use serde_json::json;
 
 use crate::args;
@@ -14,13 +16,17 @@ use crate::outputs::{self, Inputs, Outputs};
 use crate::UsageError;
 use rollguard_config::Num;
 
+mod check;
+
 const HELP: &str = "\
 rollguard calibrate — fit a platform file's beta and error envelope from logs
 
 USAGE:
     rollguard calibrate LOG.csv|BAG.mcap... [--platform BASE] [--preset drive] [--out fitted.toml]
                         [--report DIR] [--quantile Q] [--safety-factor K] [--wheel-radius-m R]
-                        [--json]
+                        [--log-track-m B] [--json]
+    rollguard calibrate --check PLATFORM LOG.csv|BAG.mcap... [--report DIR] [--wheel-radius-m R]
+                        [--log-track-m B] [--json]
 
 OPTIONS:
     --platform BASE      platform to start from: husky, jackal or a file [default: husky]
@@ -31,7 +37,34 @@ OPTIONS:
     --safety-factor K    multiply the fitted envelope [default: 1]
     --wheel-radius-m R   wheel radius of the logged robot [default: 0.15875, DRIVE's config,
                          for CSV; the base platform's for .mcap bags]
-    --json               print the fit as JSON
+    --log-track-m B      the effective track the logging robot's controller turned w into
+                         wheel speeds with (wheel separation x multiplier), m, when it differs
+                         from the platform file's controller: each logged w becomes
+                         w x B / T_c, the command that drives the same wheels through the
+                         platform's own controller (T_c = track_m x controller_track_multiplier),
+                         and the multiplier is the file's, not fitted [default: the log was
+                         recorded through the platform's own controller]
+    --check PLATFORM     fit nothing: score PLATFORM (a preset or a file) as written, its model,
+                         beta, multiplier and error bounds, on the logs (see CHECK)
+    --json               print the fit (or the check) as JSON
+
+--wheel-radius-m and --log-track-m given once apply to every log; given
+several times, each applies to the logs after it (the logs before the first
+take the first).
+
+SEVERAL LOGS: each log is cut into steps on its own. A log whose ground
+truth does not see the robot turn (its beta fit is implausible: the wheels
+turned in the air) is kept out of the beta, multiplier and envelope fits,
+with a message; there is no powertrain fit yet, so it is unused. If no log
+sees the turning, the fit runs on all of them and says nothing was fitted.
+
+CHECK: per log and over all logs whose truth sees the turning: point
+coverage (points with |w_meas - w_model| <= the file's turn-rate bound),
+step coverage (steps with every point inside), the worst step's largest
+error over its bound and the factor on the bound that contains every point,
+the RMS of the command, Eq. 1 on the wheels and the model against the truth,
+and the bound's mean half-width over the points. --report DIR writes
+report.md and check.svg. Exit 0 whatever the verdict.
 
 Logs ending in .mcap (any case) are ROS 2 bags, as `rollguard sim --log` writes
 them: the executed command (/cmd_vel_out), wheel speeds (/joint_states) and
@@ -63,13 +96,137 @@ fn positive(p: &mut lexopt::Parser, name: &str, lo: f64, hi: f64) -> Result<f64>
     }
 }
 
+/// A per-log option: the values given, each with the number of logs named
+/// before it.
+#[derive(Default)]
+struct PerLog(Vec<(usize, f64)>);
+
+impl PerLog {
+    /// The value for log `k`: the last one given before it, else the first.
+    fn get(&self, k: usize) -> Option<f64> {
+        self.0
+            .iter()
+            .rev()
+            .find(|(before, _)| *before <= k)
+            .or(self.0.first())
+            .map(|(_, x)| *x)
+    }
+}
+
+/// One log as read: its rows in the platform's command space, and the
+/// wheel radius its wheel speeds are converted with.
+pub(crate) struct ReadLog {
+    pub name: String,
+    pub rows: Vec<rollguard_calibrate::log::Row>,
+    pub wheel_radius_m: f64,
+    /// logged w -> platform w, when `--log-track-m` applies.
+    pub turn_command_scale: Option<f64>,
+}
+
+/// Reads every log, maps its commands onto `platform`'s controller where
+/// `--log-track-m` applies, and takes its wheel radius.
+fn read_logs(
+    logs: &[PathBuf],
+    radius: &PerLog,
+    log_track: &PerLog,
+    platform: &rollguard_core::Platform,
+) -> Result<Vec<ReadLog>> {
+    let is_bag = |p: &PathBuf| rollguard_bag::is_mcap_file(p);
+    let track_c = platform.geometry.track_m * platform.kinematics.controller_track_multiplier;
+    let mut out = Vec::new();
+    for (k, log) in logs.iter().enumerate() {
+        let mut rows = if is_bag(log) {
+            read_bag(log).map_err(|e| UsageError(e.to_string()))?
+        } else {
+            let text =
+                rollguard_config::read_text(log, rollguard_config::MAX_CSV_BYTES, "CSV log")?;
+            read_csv(&log.display().to_string(), &text, &ColumnMap::DRIVE)
+                .map_err(|e| UsageError(e.to_string()))?
+        };
+        // A bag of our own robot (e.g. the simulator's): its wheels are the platform's.
+        let default_radius = if is_bag(log) {
+            platform.geometry.wheel_radius_m
+        } else {
+            Options::default().wheel_radius_m
+        };
+        let scale = log_track.get(k).map(|b| b / track_c);
+        if let Some(f) = scale {
+            for r in &mut rows {
+                r.cmd.1 *= f;
+            }
+        }
+        out.push(ReadLog {
+            name: log.display().to_string(),
+            rows,
+            wheel_radius_m: radius.get(k).unwrap_or(default_radius),
+            turn_command_scale: scale,
+        });
+    }
+    Ok(out)
+}
+
+/// Checks the logs exist before any output is created (a missing log is a
+/// bad argument) and records them as inputs no output may overwrite.
+fn check_inputs(logs: &[PathBuf], inputs: &mut Inputs) -> Result<()> {
+    for log in logs {
+        if rollguard_bag::is_mcap_file(log) {
+            rollguard_config::check_file(log, rollguard_config::MAX_BAG_BYTES, "bag")?;
+        } else {
+            outputs::require_input(log)?;
+        }
+        inputs.add(log);
+    }
+    Ok(())
+}
+
+/// The logs a fit came from, for the fitted file's and the report's header.
+fn provenance(used: &[&str], excluded: &[&str], read: &[ReadLog]) -> String {
+    let name = |n: &str| {
+        let l = read.iter().find(|l| l.name == n);
+        match l.and_then(|l| l.turn_command_scale.map(|f| (l.wheel_radius_m, f))) {
+            Some((r, f)) => format!("{n} (wheel radius {r} m, logged w x {f:.6})"),
+            None => n.to_string(),
+        }
+    };
+    let mut s = used.iter().map(|n| name(n)).collect::<Vec<_>>().join(", ");
+    if !excluded.is_empty() {
+        s.push_str(&format!(
+            "; not fitted: {} (ground truth does not see the turn)",
+            excluded.join(", ")
+        ));
+    }
+    s
+}
+
+/// Cuts a read log into steps; a log without a single step is bad input.
+fn cut(log: &ReadLog, opt: &Options) -> Result<LogSteps> {
+    let mut o = *opt;
+    o.wheel_radius_m = log.wheel_radius_m;
+    let steps = log_steps(&log.rows, &o).map_err(|e| UsageError(format!("{}: {e}", log.name)))?;
+    if steps.is_empty() {
+        return Err(UsageError(format!(
+            "{}: no constant-command step with enough ground-truth poses (expected rows with a step number and at least {} fresh poses each; found {} rows)",
+            log.name,
+            opt.window + 2,
+            log.rows.len()
+        ))
+        .into());
+    }
+    Ok(LogSteps {
+        name: log.name.clone(),
+        steps,
+    })
+}
+
 /// Runs the subcommand.
 pub fn run(argv: Vec<OsString>) -> Result<()> {
     let mut p = lexopt::Parser::from_args(argv);
     let mut logs: Vec<PathBuf> = Vec::new();
-    let (mut platform, mut out, mut as_json) = ("husky".to_string(), None::<PathBuf>, false);
+    let (mut platform, mut out, mut as_json) = (None::<String>, None::<PathBuf>, false);
+    let mut check: Option<String> = None;
     let mut opt = Options::default();
-    let mut radius_given = false;
+    let (mut radius, mut log_track) = (PerLog::default(), PerLog::default());
+    let mut fit_only: Vec<&str> = Vec::new();
     let mut report: Option<PathBuf> = None;
     while let Some(o) = args::next(&mut p)? {
         if let args::Opt::Value(v) = &o {
@@ -78,21 +235,33 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
         }
         let name = args::long_name(&o)?;
         match name.as_str() {
-            "platform" => platform = args::string(&mut p, "platform")?,
+            "platform" => platform = Some(args::string(&mut p, "platform")?),
+            "check" => check = Some(args::string(&mut p, "check")?),
             "preset" => {
                 let s = args::string(&mut p, "preset")?;
                 if s != "drive" {
                     return Err(UsageError(format!("--preset: expected drive, found `{s}`")).into());
                 }
             }
-            "out" => out = Some(PathBuf::from(p.value()?)),
-            "report" => report = Some(PathBuf::from(p.value()?)),
-            "quantile" => opt.quantile = positive(&mut p, "quantile", 0.5, 1.0)?,
-            "safety-factor" => opt.safety_factor = positive(&mut p, "safety-factor", 1.0, 10.0)?,
-            "wheel-radius-m" => {
-                opt.wheel_radius_m = positive(&mut p, "wheel-radius-m", 0.01, 2.0)?;
-                radius_given = true;
+            "out" => {
+                out = Some(PathBuf::from(p.value()?));
+                fit_only.push("--out");
             }
+            "report" => report = Some(PathBuf::from(p.value()?)),
+            "quantile" => {
+                opt.quantile = positive(&mut p, "quantile", 0.5, 1.0)?;
+                fit_only.push("--quantile");
+            }
+            "safety-factor" => {
+                opt.safety_factor = positive(&mut p, "safety-factor", 1.0, 10.0)?;
+                fit_only.push("--safety-factor");
+            }
+            "wheel-radius-m" => radius
+                .0
+                .push((logs.len(), positive(&mut p, "wheel-radius-m", 0.01, 2.0)?)),
+            "log-track-m" => log_track
+                .0
+                .push((logs.len(), positive(&mut p, "log-track-m", 0.05, 20.0)?)),
             "json" => as_json = true,
             "help" => {
                 print!("{HELP}");
@@ -104,20 +273,23 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
     if logs.is_empty() {
         return Err(UsageError(format!("no log given\n\n{HELP}")).into());
     }
+    if let Some(file) = check {
+        if platform.is_some() {
+            fit_only.push("--platform");
+        }
+        if let Some(flag) = fit_only.first() {
+            return Err(UsageError(format!(
+                "{flag}: not with --check, which scores the platform file as written and fits nothing"
+            ))
+            .into());
+        }
+        return check::run(&file, &logs, &radius, &log_track, report, as_json);
+    }
+    let platform = platform.unwrap_or_else(|| "husky".to_string());
+    opt.fit_multiplier = log_track.0.is_empty();
     let base = rollguard_config::load_platform(&platform)?;
     let mut inputs = Inputs::default();
-    // A bag is recognised by its magic bytes, not its name (`RUN.MCAP`, a
-    // bag without an extension); everything else is read as CSV.
-    let is_bag = |p: &PathBuf| rollguard_bag::is_mcap_file(p);
-    for log in &logs {
-        // Before --out or --report is created: a missing log is a bad argument.
-        if is_bag(log) {
-            rollguard_config::check_file(log, rollguard_config::MAX_BAG_BYTES, "bag")?;
-        } else {
-            outputs::require_input(log)?;
-        }
-        inputs.add(log);
-    }
+    check_inputs(&logs, &mut inputs)?;
     inputs.add(std::path::Path::new(&platform));
     if let Some(path) = &out {
         outputs::prepare_file(&inputs, "--out", path)?;
@@ -126,24 +298,29 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
         outputs::prepare_dir(&inputs, "--report", dir, &REPORT_FILES)?;
     }
     let started = std::time::Instant::now();
-    let mut rows = Vec::new();
-    if logs.iter().any(is_bag) && !radius_given {
-        // A bag of our own robot (e.g. the simulator's): its wheels are the platform's.
-        opt.wheel_radius_m = base.platform.geometry.wheel_radius_m;
-    }
-    for log in &logs {
-        if is_bag(log) {
-            rows.extend(read_bag(log).map_err(|e| UsageError(e.to_string()))?);
-        } else {
-            let text =
-                rollguard_config::read_text(log, rollguard_config::MAX_CSV_BYTES, "CSV log")?;
-            rows.extend(
-                read_csv(&log.display().to_string(), &text, &ColumnMap::DRIVE)
-                    .map_err(|e| UsageError(e.to_string()))?,
-            );
+    let read = read_logs(&logs, &radius, &log_track, &base.platform)?;
+    let row_count: usize = read.iter().map(|l| l.rows.len()).sum();
+    let cut_logs = read
+        .iter()
+        .map(|l| cut(l, &opt))
+        .collect::<Result<Vec<_>>>()?;
+    let fit =
+        calibrate_logs(&cut_logs, &base.platform, &opt).map_err(|e| UsageError(e.to_string()))?;
+    let c = &fit.calibration;
+    let excluded = fit.excluded();
+    let used: Vec<&str> = fit
+        .sight
+        .iter()
+        .map(|(n, _)| n.as_str())
+        .filter(|n| !excluded.contains(n))
+        .collect();
+    let blind_note = |name: &str| {
+        let s = fit.sight.iter().find(|(n, _)| n == name).map(|(_, s)| s);
+        match s.and_then(|s| s.beta_all) {
+            Some((b, _, r2)) => format!("beta fit {b:.3} m with R² {r2:.3}"),
+            None => "no beta fit".to_string(),
         }
-    }
-    let c = calibrate(&rows, &base.platform, &opt).map_err(|e| UsageError(e.to_string()))?;
+    };
     let elapsed_s = started.elapsed().as_secs_f64();
     let mut written = Outputs::new(&inputs, "--out");
     if let Some(path) = &out {
@@ -165,8 +342,7 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
                 "TOML file",
             )?,
         };
-        let names: Vec<String> = logs.iter().map(|l| l.display().to_string()).collect();
-        let text = fitted_platform_text(&base_text, &c, &names.join(", "));
+        let text = fitted_platform_text(&base_text, c, &provenance(&used, &excluded, &read));
         rollguard_config::parse_platform(&path.display().to_string(), &text)
             .context("the fitted platform file does not validate")?;
         written.write(path, text)?;
@@ -185,7 +361,7 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
         for (k, what) in [(pick(false), "in place"), (pick(true), "moving")] {
             if let Some(k) = k {
                 let file = format!("turn-rate-step{}.svg", c.series[k].label());
-                written.write(&dir.join(&file), turn_rate_svg(&c, k))?;
+                written.write(&dir.join(&file), turn_rate_svg(c, k))?;
                 figures.push((
                     file,
                     format!("Figure 2 ({what}): measured and estimated turn rate over one step"),
@@ -194,7 +370,7 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
         }
         written.write(
             &dir.join("envelope.svg"),
-            envelope_svg(&c, base.platform.limits.w_max_radps),
+            envelope_svg(c, base.platform.limits.w_max_radps),
         )?;
         figures.push((
             "envelope.svg".into(),
@@ -202,16 +378,15 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
         ));
         written.write(
             &dir.join("speed-envelope.svg"),
-            speed_envelope_svg(&c, base.platform.limits.v_max_mps),
+            speed_envelope_svg(c, base.platform.limits.v_max_mps),
         )?;
         figures.push((
             "speed-envelope.svg".into(),
             "the speed bound, fitted the same way in |v_c|".into(),
         ));
-        let names: Vec<String> = logs.iter().map(|l| l.display().to_string()).collect();
         written.write(
             &dir.join("report.md"),
-            markdown(&c, &names.join(", "), &figures),
+            markdown(c, &provenance(&used, &excluded, &read), &figures),
         )?;
     }
     written.commit()?;
@@ -226,7 +401,18 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
     let sv = c.speed_envelope.coefficients;
     let obj = json!({
         "logs": logs.iter().map(|l| l.display().to_string()).collect::<Vec<_>>(),
-        "rows": rows.len(),
+        "logs_fitted": used,
+        "logs_excluded": excluded.iter().map(|n| json!({
+            "log": n,
+            "reason": format!("its ground truth does not see the robot turn ({}); no powertrain fit exists that it could feed, so it is unused", blind_note(n)),
+        })).collect::<Vec<_>>(),
+        "command_mapping": read.iter().map(|l| json!({
+            "log": l.name,
+            "wheel_radius_m": l.wheel_radius_m,
+            "turn_command_scale": l.turn_command_scale.map(num),
+        })).collect::<Vec<_>>(),
+        "controller_track_multiplier_fitted": opt.fit_multiplier,
+        "rows": row_count,
         "steps": c.step_count,
         "beta_m": num(c.beta_m),
         "beta_fitted": c.beta_fitted,
@@ -260,10 +446,22 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
     }
     println!(
         "rollguard calibrate: {} rows, {} steps, {:.3} s",
-        rows.len(),
-        c.step_count,
-        elapsed_s
+        row_count, c.step_count, elapsed_s
     );
+    for n in &excluded {
+        println!(
+            "  NOTE: {n}: its ground truth does not see the robot turn ({}; wheels off the ground?):\n        kept out of the beta, multiplier and envelope fits; no powertrain fit exists yet that it could feed, so it is unused",
+            blind_note(n)
+        );
+    }
+    for l in read.iter().filter(|l| l.turn_command_scale.is_some()) {
+        println!(
+            "  {}: logged w x {:.4} = the platform controller's command (--log-track-m); controller_track_multiplier kept at the base file's {:.4}",
+            l.name,
+            l.turn_command_scale.unwrap_or(1.0),
+            base.platform.kinematics.controller_track_multiplier
+        );
+    }
     if !c.beta_fitted {
         println!(
             "  WARNING: no plausible beta fit — the ground truth barely sees the robot turn (wheels off the ground?);\n           beta kept at {:.4} m from the base platform, and the envelope below is not meaningful",
@@ -279,7 +477,11 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
     println!("  turn-rate RMS / max: command {:.3}/{:.3}, Eq. 1 on wheels {:.3}/{:.3}, model {:.3}/{:.3} rad/s", c.command.rms_radps, c.command.max_radps, c.kinematic.rms_radps, c.kinematic.max_radps, c.model.rms_radps, c.model.max_radps);
     if let Some(g) = c.turn_rate_gain {
         println!(
-            "  realised/commanded turn rate (|w_c| <= 0.8): {g:.3}; |u_R - u_L| p99 {:.3} m/s (saturation)",
+            "  realised/commanded turn rate (|w_c| <= 0.8): {g:.3} (the model's T_c/beta: {:.3}); |u_R - u_L| p99 {:.3} m/s (saturation)",
+            base.platform.geometry.track_m
+                * c.controller_track_multiplier
+                    .unwrap_or(base.platform.kinematics.controller_track_multiplier)
+                / c.beta_m,
             c.wheel_difference_p99_mps
         );
     }

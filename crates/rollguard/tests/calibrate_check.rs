@@ -1,0 +1,223 @@
+//! `rollguard calibrate --check` and fits over several logs, through the
+//! binary. The real Husky logs are read from `../shared/data/husky-drive/`
+//! beside the repository (or `$ROLLGUARD_SHARED_DATA/husky-drive/`, for a
+//! worktree elsewhere), never copied here; the tests that need them skip,
+//! saying so, where they are absent.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn rollguard(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_rollguard"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into(),
+        String::from_utf8_lossy(&out.stderr).into(),
+    )
+}
+
+/// The path of a shared Husky log, if it is on this machine.
+fn husky_log(name: &str) -> Option<String> {
+    let dir = match std::env::var_os("ROLLGUARD_SHARED_DATA") {
+        Some(d) => PathBuf::from(d),
+        None => PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data"),
+    };
+    let p = dir.join("husky-drive").join(name);
+    if p.exists() {
+        Some(p.display().to_string())
+    } else {
+        eprintln!(
+            "SKIPPED: {} not found (the shared Husky data is absent on this machine; set ROLLGUARD_SHARED_DATA to its data folder)",
+            p.display()
+        );
+        None
+    }
+}
+
+fn json(stdout: &str) -> serde_json::Value {
+    serde_json::from_str(stdout).unwrap_or_else(|e| panic!("{e}: {stdout}"))
+}
+
+fn close(j: &serde_json::Value, want: f64, tol: f64) {
+    let x = j.as_f64().unwrap_or(f64::NAN);
+    assert!((x - want).abs() <= tol, "{x} vs {want}");
+}
+
+#[test]
+fn check_pins_the_ros2_husky_preset_on_the_real_ground_logs() {
+    let (Some(wet), Some(tile)) = (husky_log("wetgrass.csv"), husky_log("deflated-tile.csv"))
+    else {
+        return;
+    };
+    // The preset's own provenance command ([FIT] in husky-a200-ros2.toml).
+    let logs = [
+        "--wheel-radius-m",
+        "0.15875",
+        "--log-track-m",
+        "0.53846",
+        &wet,
+        "--wheel-radius-m",
+        "0.161827",
+        "--log-track-m",
+        "0.480865",
+        &tile,
+    ];
+    let mut args = vec!["calibrate", "--check", "husky-a200-ros2", "--json"];
+    args.extend(logs);
+    let (code, out, err) = rollguard(&args);
+    assert_eq!(code, 0, "{err}");
+    let j = json(&out);
+    let o = &j["overall"];
+    assert_eq!(
+        (o["steps"].as_u64(), o["points"].as_u64()),
+        (Some(245), Some(11_953))
+    );
+    // Shipped bounds: every step of both logs inside, by 1/1.31.
+    assert_eq!(o["point_coverage"], 1.0);
+    assert_eq!(o["step_coverage"], 1.0);
+    close(&o["worst_step_ratio"], 0.763, 0.001);
+    close(&o["bound_scale_for_full_coverage"], 0.763, 0.001);
+    close(&o["mean_bound_radps"], 0.791, 0.001);
+    close(&o["rms_radps"]["model"], 0.089, 0.001);
+    close(&o["rms_radps"]["command"], 0.085, 0.001);
+    close(&o["rms_radps"]["eq1_wheels"], 0.036, 0.001);
+    let wet_j = &j["logs"][0];
+    assert_eq!(wet_j["steps"].as_u64(), Some(45));
+    close(
+        &wet_j["turn_command_scale"],
+        0.53846 / (0.5708 * 1.875),
+        1e-9,
+    );
+    close(&wet_j["rms_radps"]["model"], 0.183, 0.001);
+    // The paper's Jackal bounds (husky.toml keeps them; same model and
+    // controller, β 1.03) on the same logs: a quarter of the points outside.
+    let mut args = vec!["calibrate", "--check", "husky", "--json"];
+    args.extend(logs);
+    let (code, out, err) = rollguard(&args);
+    assert_eq!(code, 0, "{err}");
+    let o = json(&out)["overall"].clone();
+    close(&o["point_coverage"], 0.748, 0.001);
+    close(&o["step_coverage"], 0.287, 0.001);
+    assert!(o["worst_step_ratio"].as_f64().unwrap() > 20.0, "{o}");
+    close(&o["mean_bound_radps"], 0.030, 0.001);
+    // The table and the report.
+    let dir = std::env::temp_dir().join(format!("rollguard-check-{}", std::process::id()));
+    let report = dir.join("report");
+    let mut args = vec![
+        "calibrate",
+        "--check",
+        "husky-a200-ros2",
+        "--report",
+        report.to_str().unwrap(),
+    ];
+    args.extend(logs);
+    let (code, out, err) = rollguard(&args);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        out.contains("overall") && out.contains("deflated-tile.csv"),
+        "{out}"
+    );
+    let md = std::fs::read_to_string(report.join("report.md")).unwrap();
+    assert!(
+        md.contains("| **overall** | 245 | 11953 | 1.0000 | 1.0000 |"),
+        "{md}"
+    );
+    assert!(std::fs::read_to_string(report.join("check.svg"))
+        .unwrap()
+        .starts_with("<svg"));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn a_wheels_off_ground_log_is_kept_out_of_the_fit_in_either_order() {
+    let (Some(wet), Some(air)) = (
+        husky_log("wetgrass.csv"),
+        husky_log("wheels-off-ground.csv"),
+    ) else {
+        return;
+    };
+    let (code, out, err) = rollguard(&["calibrate", &wet, "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let alone = json(&out);
+    let dir = std::env::temp_dir().join(format!("rollguard-mixed-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for (k, pair) in [[&wet, &air], [&air, &wet]].iter().enumerate() {
+        let fitted = dir.join(format!("fitted{k}.toml"));
+        let (code, out, err) = rollguard(&[
+            "calibrate",
+            pair[0],
+            pair[1],
+            "--json",
+            "--out",
+            fitted.to_str().unwrap(),
+        ]);
+        assert_eq!(code, 0, "order {k}: {err}");
+        let j = json(&out);
+        assert_eq!(j["beta_fitted"], true, "order {k}: {j}");
+        for key in [
+            "beta_m",
+            "turn_rate_error_vs_w",
+            "heldout_coverage",
+            "steps",
+        ] {
+            assert_eq!(j[key], alone[key], "order {k}, {key}");
+        }
+        assert_eq!(j["logs_fitted"], serde_json::json!([wet]));
+        assert_eq!(j["logs_excluded"][0]["log"], *air);
+        let why = j["logs_excluded"][0]["reason"].as_str().unwrap();
+        assert!(why.contains("does not see the robot turn") && why.contains("unused"));
+        let text = std::fs::read_to_string(&fitted).unwrap();
+        assert!(text.contains("not fitted: ") && text.contains("wheels-off-ground.csv"));
+        let (_, out, _) = rollguard(&["calibrate", pair[0], pair[1]]);
+        assert!(
+            out.contains("NOTE: ") && out.contains("kept out of the beta"),
+            "{out}"
+        );
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn check_rejects_bad_input_with_exit_2_and_says_why() {
+    let dir = std::env::temp_dir().join(format!("rollguard-checkbad-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let empty = dir.join("no-steps.csv");
+    std::fs::write(
+        &empty,
+        "t_ns,calib_state,calib_step,icp_index,cmd_vel_x,cmd_vel_omega,meas_left_vel,meas_right_vel,icp_pos_x,icp_pos_y,icp_quat_x,icp_quat_y,icp_quat_z,icp_quat_w\n0,idle,0,0,0,0,0,0,0,0,0,0,0,1\n",
+    )
+    .unwrap();
+    let e = empty.to_str().unwrap();
+    let missing = dir.join("missing.csv");
+    let cases: [(&[&str], &str); 5] = [
+        (
+            &["calibrate", "--check", "husky", e],
+            "no constant-command step",
+        ),
+        (
+            &["calibrate", "--check", "husky", missing.to_str().unwrap()],
+            "missing.csv",
+        ),
+        (
+            &["calibrate", "--check", "no-such-platform", e],
+            "no-such-platform",
+        ),
+        (
+            &["calibrate", "--check", "husky", e, "--out", "x.toml"],
+            "--out: not with --check",
+        ),
+        (
+            &["calibrate", "--check", "husky", e, "--log-track-m", "-1"],
+            "--log-track-m",
+        ),
+    ];
+    for (args, says) in cases {
+        let (code, _, err) = rollguard(args);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert!(err.contains(says), "{args:?}: {err}");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
