@@ -165,6 +165,12 @@ pub enum Reason {
     PaperUnsafe,
     /// Paper mode: between decision instants the last decision holds.
     PaperHold,
+    /// A baseline policy (crate::baselines) passed the command.
+    BaselinePass,
+    /// A baseline policy scaled or capped the command.
+    BaselineLimited,
+    /// A baseline policy stopped the vehicle.
+    BaselineStopped,
 }
 
 impl Reason {
@@ -189,6 +195,9 @@ impl Reason {
             Reason::PaperCritical => "paper_critical",
             Reason::PaperUnsafe => "paper_unsafe",
             Reason::PaperHold => "paper_hold",
+            Reason::BaselinePass => "baseline_pass",
+            Reason::BaselineLimited => "baseline_limited",
+            Reason::BaselineStopped => "baseline_stopped",
         }
     }
 }
@@ -304,6 +313,9 @@ impl core::fmt::Display for Reason {
             Reason::PaperCritical => f.write_str("paper: |LTR_crit| (Eq. 8) reaches 1; braking"),
             Reason::PaperUnsafe => f.write_str("paper: predicted |LTR| (Eq. 7) reaches 1; braking"),
             Reason::PaperHold => f.write_str("paper: holding the last decision until the next decision instant"),
+            Reason::BaselinePass => f.write_str("baseline policy: passed"),
+            Reason::BaselineLimited => f.write_str("baseline policy: scaled or capped the command"),
+            Reason::BaselineStopped => f.write_str("baseline policy: stopped"),
         }
     }
 }

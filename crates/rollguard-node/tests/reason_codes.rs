@@ -49,6 +49,9 @@ fn every_reason_code_is_documented_in_the_monitor_state_msg() {
         "paper_critical",
         "paper_unsafe",
         "paper_hold",
+        "baseline_pass",
+        "baseline_limited",
+        "baseline_stopped",
     ]);
     for code in codes {
         assert!(

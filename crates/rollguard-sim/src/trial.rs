@@ -9,6 +9,7 @@
 use std::collections::VecDeque;
 use std::time::Instant;
 
+use rollguard_core::baselines::Baseline;
 use rollguard_core::{Action, Class, MeasuredState, Mode, Monitor, Platform, Settings, Twist};
 
 use crate::autonomy::{Autonomy, Program};
@@ -27,11 +28,29 @@ pub enum MonitorChoice {
     Brake,
     /// The sound check, limiting.
     Limit,
+    /// Baseline: ArduPilot's lateral-acceleration cap
+    /// (`rollguard_core::baselines`).
+    LateralAccel,
+    /// Baseline: stop while tilted (Stretch firmware's 10 deg).
+    TiltStop,
+    /// Baseline: hector_stability_assistance's force-angle speed scaling.
+    Fasm,
 }
 
 impl MonitorChoice {
-    /// All four, in report order.
-    pub const ALL: [Self; 4] = [Self::Off, Self::Paper, Self::Brake, Self::Limit];
+    /// Every mode, in report order.
+    pub const ALL: [Self; 7] = [
+        Self::Off,
+        Self::LateralAccel,
+        Self::TiltStop,
+        Self::Fasm,
+        Self::Paper,
+        Self::Brake,
+        Self::Limit,
+    ];
+
+    /// What a campaign runs unless told otherwise.
+    pub const DEFAULT: [Self; 4] = [Self::Off, Self::Paper, Self::Brake, Self::Limit];
 
     /// Lower-case name.
     pub fn as_str(self) -> &'static str {
@@ -40,6 +59,9 @@ impl MonitorChoice {
             Self::Paper => "paper",
             Self::Brake => "brake",
             Self::Limit => "limit",
+            Self::LateralAccel => "lateral-accel",
+            Self::TiltStop => "tilt-stop",
+            Self::Fasm => "fasm",
         }
     }
 
@@ -54,6 +76,7 @@ impl MonitorChoice {
             Self::Paper => Some(Mode::Paper),
             Self::Brake => Some(Mode::Brake),
             Self::Limit => Some(Mode::Limit),
+            Self::LateralAccel | Self::TiltStop | Self::Fasm => None,
         }
     }
 }
@@ -193,12 +216,21 @@ impl TrialSpec {
     }
 }
 
+/// What sits between the autonomy and the platform.
+enum Guard {
+    Rollguard(Monitor),
+    Baseline(Baseline),
+}
+
 /// Runs one trial.
 pub fn run_trial(spec: &TrialSpec) -> Result<TrialResult, TrialError> {
     let wall = Instant::now();
-    let mut monitor = match spec.effective_settings() {
-        None => None,
-        Some(s) => Some(Monitor::new(spec.monitor_platform, s)?),
+    let mut monitor = match (spec.monitor, spec.effective_settings()) {
+        (MonitorChoice::LateralAccel, _) => Some(Guard::Baseline(Baseline::lateral_accel())),
+        (MonitorChoice::TiltStop, _) => Some(Guard::Baseline(Baseline::tilt_stop())),
+        (MonitorChoice::Fasm, _) => Some(Guard::Baseline(Baseline::fasm(&spec.monitor_platform))),
+        (_, None) => None,
+        (_, Some(s)) => Some(Guard::Rollguard(Monitor::new(spec.monitor_platform, s)?)),
     };
     let dt = spec.physics.dt_s;
     let mut world = World::new(&spec.truth_platform, spec.physics, spec.start_yaw_rad);
@@ -249,8 +281,8 @@ pub fn run_trial(spec: &TrialSpec) -> Result<TrialResult, TrialError> {
         let truth = world.truth();
         let command = autonomy.command(t, &truth);
         let sample = sensors.read(now);
-        let decision = monitor.as_mut().map(|m| {
-            if let Some(s) = sample {
+        let decision = monitor.as_mut().map(|guard| {
+            if let (Guard::Rollguard(m), Some(s)) = (&mut *guard, sample) {
                 // A rejected sample makes the monitor fail safe by itself.
                 let _ = m.observe_specific_force(s.stamp_s, s.specific_force_mps2);
             }
@@ -269,7 +301,10 @@ pub fn run_trial(spec: &TrialSpec) -> Result<TrialResult, TrialError> {
                     stamp_s: f64::NEG_INFINITY,
                 },
             };
-            m.step(now, &state, command)
+            match guard {
+                Guard::Rollguard(m) => m.step(now, &state, command),
+                Guard::Baseline(b) => b.step(&state, command),
+            }
         });
         let output = decision.map_or(command, |d| d.output);
         if decision.is_some_and(|d| d.intervened()) {

@@ -311,3 +311,43 @@ fn a_trial_keeps_its_identity_when_only_some_trials_run() {
     let ids: Vec<usize> = r.runs.iter().map(|r| r.trial).collect();
     assert_eq!(ids, [70, 71]);
 }
+
+/// Issue 14: the baselines run in the loop as written. On the paper's 40 deg
+/// slope at (1 m/s, 2 rad/s): ArduPilot's 0.6 g cap is 5.88 rad/s below
+/// 1 m/s, so it never acts and the run is the unmonitored one; the 10 deg
+/// tilt stop never lets the vehicle move. The gravity-only force-angle
+/// measure (static tip 48.9 deg on the Husky's weak side) acts only when
+/// the sensed attitude, the plane plus the chassis rocking up to 17 deg on
+/// its tyres, passes the static tip: then its scale is 0, a hard stop
+/// (measured 2026-12-16: 23 % of ticks, max tilt 23.7 deg against 17.0
+/// unmonitored; neither rolls).
+#[test]
+fn the_baselines_run_in_the_loop_as_their_policies_say() {
+    let s = small_paper(1);
+    let run = |m| run_trial(&spec_for(&s, &s.trials[0], m, false)).unwrap();
+    let off = run(MonitorChoice::Off);
+    let lat = run(MonitorChoice::LateralAccel);
+    assert_eq!(lat.intervention_fraction, 0.0);
+    assert_eq!((lat.rolled, lat.distance_m), (off.rolled, off.distance_m));
+    let tilt = run(MonitorChoice::TiltStop);
+    assert!(
+        tilt.intervention_fraction > 0.99,
+        "{}",
+        tilt.intervention_fraction
+    );
+    assert!(
+        !tilt.rolled && tilt.distance_m < 0.05,
+        "{}",
+        tilt.distance_m
+    );
+    let fasm = run(MonitorChoice::Fasm);
+    assert!(
+        fasm.intervention_fraction > 0.0 && fasm.intervention_fraction < tilt.intervention_fraction,
+        "{}",
+        fasm.intervention_fraction
+    );
+    assert!(
+        fasm.max_tilt_deg > off.max_tilt_deg,
+        "its hard stops rock the chassis further"
+    );
+}

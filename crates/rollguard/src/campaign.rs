@@ -31,7 +31,9 @@ USAGE:
 
 OPTIONS:
     --scenario FILE   scenario file [default: scenarios/paper-40deg.toml, built in]
-    --monitor LIST    modes to run, comma-separated [default: off,paper,brake,limit]
+    --monitor LIST    modes to run, comma-separated [default: off,paper,brake,limit]; also the
+                      baselines lateral-accel (ArduPilot's 0.6 g turn cap), tilt-stop (stop
+                      above 10 deg of roll or pitch) and fasm (hector_stability_assistance)
     --trials N        keep the first N trials per command (per platform for random programs)
     --jobs N          worker threads [default: available cores]
     --out DIR         output folder [default: out/<scenario name>/]
@@ -161,7 +163,7 @@ fn parse_modes(s: &str) -> Result<Vec<MonitorChoice>> {
     for part in s.split(',').map(str::trim).filter(|p| !p.is_empty()) {
         let m = MonitorChoice::parse(part).ok_or_else(|| {
             UsageError(format!(
-                "--monitor: expected off, paper, brake or limit, found `{part}`"
+                "--monitor: expected off, paper, brake, limit, lateral-accel, tilt-stop or fasm, found `{part}`"
             ))
         })?;
         if !modes.contains(&m) {
@@ -188,8 +190,14 @@ fn positive_int(p: &mut lexopt::Parser, name: &str) -> Result<usize> {
 /// Runs `rollguard campaign`.
 pub fn run(argv: Vec<OsString>) -> Result<()> {
     let mut p = lexopt::Parser::from_args(argv);
-    let (mut scenario_path, mut modes, mut trials, mut jobs, mut out, mut as_json) =
-        (None, MonitorChoice::ALL.to_vec(), None, None, None, false);
+    let (mut scenario_path, mut modes, mut trials, mut jobs, mut out, mut as_json) = (
+        None,
+        MonitorChoice::DEFAULT.to_vec(),
+        None,
+        None,
+        None,
+        false,
+    );
     while let Some(opt) = args::next(&mut p)? {
         let name = args::long_name(&opt)?;
         match name.as_str() {
@@ -291,15 +299,23 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
     let by = |title: &str, key: &str| {
         if let Some(obj) = summary[key].as_object() {
             println!("\nrollovers per {title}");
-            print!("  {:>10}", title);
+            // Columns as wide as the longest key and mode name.
+            let kw = obj
+                .keys()
+                .map(|k| k.len())
+                .chain([title.len()])
+                .max()
+                .unwrap_or(10);
+            print!("  {title:>kw$}");
             for m in &modes {
-                print!(" {:>7}", m.as_str());
+                print!(" {:>w$}", m.as_str(), w = m.as_str().len().max(7));
             }
             println!();
             for (k, v) in obj {
-                print!("  {k:>10}");
+                print!("  {k:>kw$}");
                 for m in &modes {
-                    print!(" {:>7}", v[m.as_str()].as_u64().unwrap_or(0));
+                    let w = m.as_str().len().max(7);
+                    print!(" {:>w$}", v[m.as_str()].as_u64().unwrap_or(0));
                 }
                 println!();
             }
@@ -311,10 +327,10 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
         by("slope band", "rollovers_by_slope_deg");
         by("platform", "rollovers_by_platform");
     }
-    println!("\n  mode     runs  rolled (pitch)  95% bound  max tilt  mean dist  intervening  progress vs off");
+    println!("\n  mode            runs  rolled (pitch)  95% bound  max tilt  mean dist  intervening  progress vs off");
     for m in &summaries {
         println!(
-            "  {:<7} {:>5} {:>7} {:>7} {:>9.2}% {:>8.1}° {:>8.1} m {:>11.1}% {:>16}",
+            "  {:<14} {:>5} {:>7} {:>7} {:>9.2}% {:>8.1}° {:>8.1} m {:>11.1}% {:>16}",
             m.mode.as_str(),
             m.runs,
             m.rollovers,
@@ -357,7 +373,7 @@ pub fn run_sim(argv: Vec<OsString>) -> Result<()> {
                 let s = args::string(&mut p, "monitor")?;
                 mode = MonitorChoice::parse(&s).ok_or_else(|| {
                     UsageError(format!(
-                        "--monitor: expected off, paper, brake or limit, found `{s}`"
+                        "--monitor: expected off, paper, brake, limit, lateral-accel, tilt-stop or fasm, found `{s}`"
                     ))
                 })?;
             }

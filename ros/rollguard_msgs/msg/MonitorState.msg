@@ -52,8 +52,10 @@ float64 time_to_limit_s
 # "unrecoverable", "cannot_stop_on_slope", "release_hold",
 # "acceleration_limited", "non_finite_input", "out_of_range_input",
 # "stale_state", "clock_went_backwards", "command_saturated",
-# "command_refused", and in paper mode "paper_safeable", "paper_critical",
-# "paper_unsafe", "paper_hold".
+# "command_refused", in paper mode "paper_safeable", "paper_critical",
+# "paper_unsafe", "paper_hold", and from the campaigns' baseline policies
+# (lateral-accel, tilt-stop, fasm) "baseline_pass", "baseline_limited",
+# "baseline_stopped".
 string reason_code
 
 # The reason in words, for people.
