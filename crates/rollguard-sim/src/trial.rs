@@ -216,7 +216,9 @@ impl TrialSpec {
     }
 }
 
-/// What sits between the autonomy and the platform.
+/// What sits between the autonomy and the platform. One per trial, on the
+/// stack: the size difference between the variants costs nothing.
+#[allow(clippy::large_enum_variant)]
 enum Guard {
     Rollguard(Monitor),
     Baseline(Baseline),
