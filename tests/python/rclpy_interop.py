@@ -68,7 +68,11 @@ from builtin_interfaces.msg import Time as TimeMsg
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist, TwistStamped
 from nav_msgs.msg import Odometry
-from rcl_interfaces.srv import ListParameters
+from lifecycle_msgs.msg import Transition
+from lifecycle_msgs.srv import ChangeState, GetAvailableTransitions, GetState
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.srv import GetParameters, ListParameters, SetParameters
+from std_srvs.srv import SetBool
 from rclpy.context import Context
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data, qos_profile_system_default
@@ -668,6 +672,130 @@ def check_stale(stream, code, label, stack, feeder, operator, brake_mps2, figure
     figures[f"stale_{stream}_recovered_s"] = round(got[0] - t_resume, 3)
 
 
+def call(role: Role, srv_type, name: str, request, what: str):
+    """One service call through rclpy's own client; its reply."""
+    client = role.node.create_client(srv_type, name)
+    try:
+        if not client.wait_for_service(timeout_sec=DISCOVERY_S):
+            fail(f"{what}: service {name} not found")
+        future = client.call_async(request)
+        wait_until(future.done, 10.0, lambda: f"{what}: no reply from {name}")
+        return future.result()
+    finally:
+        role.node.destroy_client(client)
+
+
+def check_services(role: Role, stack, feeder, figures):
+    """f. Parameters through rclpy's parameter client: read, set within the
+    config's range, refused outside it with the reason; `~/enable`
+    (std_srvs/SetBool) switches the monitor off (a command it would brake
+    passes unchanged, diagnostics say monitor_disabled) and on again."""
+    node = "/rollguard"
+
+    def get(names):
+        r = call(role, GetParameters, f"{node}/get_parameters", GetParameters.Request(names=names), "get_parameters")
+        return r.values
+
+    vals = get(["rho_max", "mode", "enabled"])
+    got = (vals[0].double_value, vals[1].string_value, vals[2].bool_value)
+    if got != (0.8, "brake", True):
+        fail(f"parameters: rho_max, mode, enabled read {got}, expected (0.8, 'brake', True)")
+
+    def set_param(name, value):
+        req = SetParameters.Request(parameters=[Parameter(name=name, value=value)])
+        r = call(role, SetParameters, f"{node}/set_parameters", req, f"set {name}")
+        return r.results[0]
+
+    ok = set_param("rho_max", ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=0.7))
+    bad = set_param("rho_max", ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=1.5))
+    wrong = set_param("mode", ParameterValue(type=ParameterType.PARAMETER_STRING, string_value="gentle"))
+    if not ok.successful or bad.successful or "1.5" not in bad.reason or wrong.successful or "gentle" not in wrong.reason:
+        fail(f"parameters: set rho_max 0.7 {ok}, 1.5 {bad}, mode gentle {wrong}")
+    if get(["rho_max"])[0].double_value != 0.7:
+        fail("parameters: rho_max did not read back 0.7")
+    figures["params_refusal"] = bad.reason
+    # Disabled: a hard turn on a 43 deg side slope (braked in check_slope)
+    # passes unchanged.
+    r = call(role, SetBool, f"{node}/enable", SetBool.Request(data=False), "enable false")
+    if not r.success or "pass unchanged" not in r.message:
+        fail(f"~/enable false: {r.success} {r.message!r}")
+    feeder.platform("main", 1.0, 2.0, roll=43.0, cmd=lambda k: (1.0, 2.0))
+    t0 = time.monotonic()
+    wait_until(lambda: any((o[3], o[4]) == (1.0, 2.0) for o in stack.outs_since(t0 + 0.1)), 5.0,
+               lambda: f"disabled: the hard turn never passed; outputs {[(o[3], o[4]) for o in stack.outs_since(t0)][-5:]}")
+    r = call(role, SetBool, f"{node}/enable", SetBool.Request(data=True), "enable true")
+    t1 = time.monotonic()
+    wait_until(lambda: any(o[4] == 0.0 for o in stack.outs_since(t1 + 0.05)), 5.0, lambda: "enabled again: never braked")
+    figures["enable_service_round_trip_s"] = round(time.monotonic() - t0, 2)
+    feeder.platform("main", 0.5, 0.2, cmd=lambda k: (0.5, 0.2))
+
+
+def check_idle_beside_a_second_publisher(role: Role, stack, feeder, figures):
+    """g. The command source falls silent while a second publisher (a
+    joystick, at 20 Hz) writes the same output topic: rollguard stops the
+    robot, says zero for idle_zero_s, then nothing, so the joystick is the
+    only voice on the topic."""
+    joy = role.node.create_publisher(TwistStamped, "/cmd_vel_out", 10)
+    feeder.platform("main", 0.0, 0.0, cmd=lambda k: (0.5, 0.0))
+    time.sleep(0.5)
+    feeder.set("main", "cmd", None)
+    time.sleep(0.03)
+    t_idle = time.monotonic()
+    t_end = t_idle + 2.5
+    while time.monotonic() < t_end:
+        m = TwistStamped()
+        m.header.stamp = stamp_msg(time.time_ns())
+        m.header.frame_id = "joy"
+        m.twist.linear.x = 0.123
+        joy.publish(m)
+        time.sleep(0.05)
+    outs = stack.outs_between(t_idle, t_end)
+    ours = [o for o in outs if o[2] != "joy"]
+    late = [o for o in ours if o[0] > t_idle + TIMEOUT_S["cmd"] + 0.1 + 0.3]
+    if late:
+        fail(f"idle: rollguard still published {len(late)} outputs after its source fell silent, e.g. {[(o[3], o[4]) for o in late[:3]]}")
+    if not any(o[3] == 0.0 for o in ours):
+        fail("idle: rollguard never published its stop")
+    figures["idle_last_output_after_s"] = round(max(o[0] for o in ours) - t_idle, 3)
+    figures["idle_joystick_outputs"] = len(outs) - len(ours)
+    role.node.destroy_publisher(joy)
+
+
+def managed_config() -> str:
+    return node_config("rg_managed", "/lc", "twist-stamped").replace(
+        'on_failure = "publish-zero"', 'on_failure = "publish-zero"\nmanaged = true'
+    )
+
+
+def check_lifecycle(role: Role, node: "NodeProc", figures):
+    """h. A managed node (`managed = true`, started with the others: see
+    main): unconfigured, refuses activate before configure, then configure
+    and activate through rclpy's lifecycle_msgs clients."""
+    try:
+        base = "/lc/rg_managed"
+        r = call(role, GetState, f"{base}/get_state", GetState.Request(), "get_state")
+        if r.current_state.label != "unconfigured":
+            fail(f"lifecycle: starts {r.current_state.label}, expected unconfigured")
+        r = call(role, GetAvailableTransitions, f"{base}/get_available_transitions", GetAvailableTransitions.Request(), "transitions")
+        labels = sorted(t.transition.label for t in r.available_transitions)
+        if labels != ["configure", "shutdown"]:
+            fail(f"lifecycle: available from unconfigured {labels}")
+        r = call(role, ChangeState, f"{base}/change_state", ChangeState.Request(transition=Transition(id=3)), "activate early")
+        if r.success:
+            fail("lifecycle: activate accepted before configure")
+        for tid in (1, 3):
+            r = call(role, ChangeState, f"{base}/change_state", ChangeState.Request(transition=Transition(id=tid)), f"transition {tid}")
+            if not r.success:
+                fail(f"lifecycle: transition {tid} refused")
+        r = call(role, GetState, f"{base}/get_state", GetState.Request(), "get_state")
+        if r.current_state.label != "active":
+            fail(f"lifecycle: after configure and activate it is {r.current_state.label}")
+        figures["lifecycle"] = "unconfigured -> inactive -> active"
+    finally:
+        if stop_node(node) != 0:
+            fail("the managed node did not exit 0 on SIGINT")
+
+
 def main() -> int:
     binary = sys.argv[1]
     t_wall = time.monotonic()
@@ -694,6 +822,7 @@ def main() -> int:
         nodes = {
             "main": NodeProc(binary, folder, "main.toml", node_config("rollguard", "/", "twist-stamped")),
             "plain": NodeProc(binary, folder, "plain.toml", node_config("rollguard_plain", "/plain", "twist")),
+            "managed": NodeProc(binary, folder, "managed.toml", managed_config()),
         }
         wait_until(lambda: all(n.ready() for n in nodes.values()), DISCOVERY_S, lambda: f"the nodes did not start: {[n.tail() for n in nodes.values()]}")
         figures["nodes_ready_s"] = round(time.monotonic() - t_start, 2)
@@ -725,6 +854,9 @@ def main() -> int:
         check_slope(stacks["main"], feeder, operator, figures)
         check_stale("odom", "stale_odometry", "odometry", stacks["main"], feeder, operator, brake_mps2, figures)
         check_stale("imu", "stale_imu", "imu", stacks["main"], feeder, operator, brake_mps2, figures)
+        check_services(operator_role, stacks["main"], feeder, figures)
+        check_idle_beside_a_second_publisher(operator_role, stacks["main"], feeder, figures)
+        check_lifecycle(operator_role, nodes.pop("managed"), figures)
     finally:
         if feeder is not None:
             feeder.stopped = True

@@ -713,11 +713,20 @@ pub fn run(
     // The enable services: two more writers, after another pause (see above).
     std::thread::sleep(WRITER_BURST_PAUSE);
     let service_qos = default_qos();
-    let enable_server = |node: &mut Node, base: &str, pkg: &str, ty: &str| {
-        let name = Name::new(&node_settings.name, base).map_err(|e| NodeError::Name {
-            name: format!("{}/{base}", node_settings.name),
+    // A node-private name `~/base`, absolute (ros2-client expands no `~`):
+    // /<namespace>/<node>/base, one slash in the root namespace.
+    let private = |base: &str| {
+        let full = resolve_topic(
+            &node_settings.namespace,
+            &format!("{}/{base}", node_settings.name),
+        );
+        Name::parse(&full).map_err(|e| NodeError::Name {
+            name: full.clone(),
             message: format!("{e:?}"),
-        })?;
+        })
+    };
+    let enable_server = |node: &mut Node, base: &str, pkg: &str, ty: &str| {
+        let name = private(base)?;
         node.create_server::<BoolService>(
             ServiceMapping::Enhanced,
             &name,
@@ -734,12 +743,6 @@ pub fn run(
 
     // The lifecycle: four services and the event topic, five more writers.
     std::thread::sleep(WRITER_BURST_PAUSE);
-    let private = |base: &str| {
-        Name::new(&node_settings.name, base).map_err(|e| NodeError::Name {
-            name: format!("{}/{base}", node_settings.name),
-            message: format!("{e:?}"),
-        })
-    };
     let srv_type = |ty: &str| ServiceTypeName::new("lifecycle_msgs", ty);
     let mut life = Lifecycle {
         state: if node_settings.managed {
