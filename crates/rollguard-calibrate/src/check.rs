@@ -72,21 +72,17 @@ pub struct CheckScore {
     pub mean_bound_radps: f64,
 }
 
+/// The pipeline's score, NaN rather than 0 over no points (a log with no
+/// usable step).
 fn score(pairs: impl Iterator<Item = (f64, f64)>) -> PredictorScore {
-    let (mut ss, mut mx, mut n) = (0.0, 0.0f64, 0usize);
-    for (m, p) in pairs {
-        ss += (m - p).powi(2);
-        mx = mx.max((m - p).abs());
-        n += 1;
+    let mut pairs = pairs.peekable();
+    if pairs.peek().is_none() {
+        return PredictorScore {
+            rms_radps: f64::NAN,
+            max_radps: 0.0,
+        };
     }
-    PredictorScore {
-        rms_radps: if n == 0 {
-            f64::NAN
-        } else {
-            (ss / n as f64).sqrt()
-        },
-        max_radps: mx,
-    }
+    crate::pipeline::score(pairs)
 }
 
 /// Scores `platform` as written on `steps`.

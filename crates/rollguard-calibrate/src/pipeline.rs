@@ -156,7 +156,8 @@ pub enum CalibrationError {
     TooFewSteps(usize),
 }
 
-fn score(pairs: impl Iterator<Item = (f64, f64)>) -> PredictorScore {
+/// RMS and largest |measured − predicted| over the pairs, rad/s.
+pub(crate) fn score(pairs: impl Iterator<Item = (f64, f64)>) -> PredictorScore {
     let (mut ss, mut mx, mut n) = (0.0, 0.0f64, 0usize);
     for (m, p) in pairs {
         ss += (m - p).powi(2);

@@ -2,8 +2,7 @@
 //! modes beside rollguard's (issue 14). Each is written from its public
 //! description, with its published defaults, and tuned against nothing: the
 //! point is to show where a simple policy matches the sound check and where
-//! it does not. Sources and every default are in
-//! `/work/notes/baselines-research.md` of the project's history and below.
+//! it does not. Each policy's source and defaults are below.
 //!
 //! - [`Baseline::LateralAccel`]: ArduPilot Rover's `ATC_TURN_MAX_G` (default
 //!   0.6 g, "to avoid rolling over or slipping the wheels in turns";
@@ -25,7 +24,7 @@
 //!   1), clamped to [0, 1]. Gravity only: the load of turning (v·ω) never
 //!   enters, and on one plane the measure depends on the heading alone.
 
-use crate::decision::{Action, Class, Decision, Reason};
+use crate::decision::{Action, Decision, Reason};
 use crate::kinematics::Twist;
 use crate::math::G_MPS2;
 use crate::monitor::MeasuredState;
@@ -219,13 +218,11 @@ impl Baseline {
 }
 
 fn decision(action: Action, output: Twist, limit_scale: f64, reason: Reason) -> Decision {
+    // Not assessed (class Unknown, no index): a baseline has no safety
+    // class, which is what the fail-safe decision carries.
     Decision {
         action,
-        output,
         limit_scale,
-        reason,
-        // Not assessed: a baseline has no safety class.
-        class: Class::Unknown,
         ..Decision::fail_safe_with(reason, output)
     }
 }

@@ -862,18 +862,7 @@ pub fn run(
                 sim_ns = Some(ns);
             }
         }
-        let clock = |sim: Option<i64>| match sim {
-            _ if !sim_time => Some(Now {
-                mono_ns: wall_mono_ns(),
-                ros_ns: now_ns(),
-            }),
-            Some(ns) => Some(Now {
-                mono_ns: ns,
-                ros_ns: ns,
-            }),
-            None => None,
-        };
-        let Some(_) = clock(sim_ns) else {
+        if sim_time && sim_ns.is_none() {
             // No simulated time yet: nothing can be aged, nothing decided.
             drain(&odom_sub, &mut sup, Input::Odometry, CAP, |_, _| {});
             drain(&imu_sub, &mut sup, Input::Imu, CAP, |_, _| {});
@@ -885,8 +874,16 @@ pub fn run(
                 next_tick = Instant::now() + period;
             }
             continue;
+        }
+        // Both clocks: the simulator's under use_sim_time, else the
+        // monotonic one for arrivals and system time for stamps.
+        let arrival = || match sim_ns {
+            Some(ns) if sim_time => Now::same(ns),
+            _ => Now {
+                mono_ns: wall_mono_ns(),
+                ros_ns: now_ns(),
+            },
         };
-        let arrival = || clock(sim_ns).unwrap_or(Now::same(0));
         drain(&odom_sub, &mut sup, Input::Odometry, CAP, |s, m| {
             let _ = s.on_odometry_at(arrival(), stamp_of(m.header.stamp), &m.twist.twist);
         });

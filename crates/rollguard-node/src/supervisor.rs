@@ -813,16 +813,16 @@ impl Supervisor {
         imu: &crate::msgs::Imu,
     ) -> Result<(), Rejection> {
         let frame = &imu.header.frame_id;
-        if !self.imu_frame.is_empty()
-            && *frame != self.imu_frame
-            && self.imu_frame_seen.as_deref() != Some(frame.as_str())
-        {
+        if !self.imu_frame.is_empty() && *frame != self.imu_frame {
             // Kept whole only when short: a name is for reading.
-            self.imu_frame_seen = Some(if frame.len() <= 128 {
-                frame.clone()
+            let shown = if frame.len() <= 128 {
+                frame.as_str()
             } else {
-                "(a frame name over 128 bytes)".into()
-            });
+                "(a frame name over 128 bytes)"
+            };
+            if self.imu_frame_seen.as_deref() != Some(shown) {
+                self.imu_frame_seen = Some(shown.to_string());
+            }
         }
         if imu.orientation_covariance[0] == -1.0 {
             return self.accept(
