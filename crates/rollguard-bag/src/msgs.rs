@@ -362,6 +362,96 @@ pub fn decode_twist_stamped(buf: &[u8]) -> Result<(f64, String, f64, f64), CdrEr
     Ok((f64::from(sec) + f64::from(nanosec) * 1e-9, frame, v, w))
 }
 
+/// Decodes a Twist's planar (v, w): linear.x and angular.z.
+pub fn decode_twist(buf: &[u8]) -> Result<(f64, f64), CdrError> {
+    let mut r = CdrReader::new(buf)?;
+    let v = r.f64()?;
+    r.f64()?;
+    r.f64()?;
+    r.f64()?;
+    r.f64()?;
+    let w = r.f64()?;
+    Ok((v, w))
+}
+
+/// A message's header stamp, s, and frame.
+fn read_header(r: &mut CdrReader<'_>) -> Result<(f64, String), CdrError> {
+    let sec = r.i32()?;
+    let nanosec = r.u32()?;
+    let frame = r.string()?;
+    Ok((f64::from(sec) + f64::from(nanosec) * 1e-9, frame))
+}
+
+fn read_f64s<const N: usize>(r: &mut CdrReader<'_>) -> Result<[f64; N], CdrError> {
+    let mut out = [0.0; N];
+    for x in &mut out {
+        *x = r.f64()?;
+    }
+    Ok(out)
+}
+
+/// The parts of a `nav_msgs/msg/Odometry` calibration and replay read.
+#[derive(Clone, Debug, PartialEq)]
+pub struct OdometryParts {
+    /// Header stamp, s.
+    pub stamp_s: f64,
+    /// Pose position (x, y, z), m, in the header's frame.
+    pub position_m: [f64; 3],
+    /// Pose orientation quaternion (x, y, z, w).
+    pub orientation: [f64; 4],
+    /// Twist linear.x, m/s, and angular.z, rad/s, in the child frame.
+    pub v_mps: f64,
+    /// Twist angular.z, rad/s.
+    pub w_radps: f64,
+}
+
+/// Decodes an Odometry's stamp, pose and planar twist.
+pub fn decode_odometry(buf: &[u8]) -> Result<OdometryParts, CdrError> {
+    let mut r = CdrReader::new(buf)?;
+    let (stamp_s, _) = read_header(&mut r)?;
+    r.string()?;
+    let position_m = read_f64s::<3>(&mut r)?;
+    let orientation = read_f64s::<4>(&mut r)?;
+    read_f64s::<36>(&mut r)?;
+    let lin = read_f64s::<3>(&mut r)?;
+    let ang = read_f64s::<3>(&mut r)?;
+    Ok(OdometryParts {
+        stamp_s,
+        position_m,
+        orientation,
+        v_mps: lin[0],
+        w_radps: ang[2],
+    })
+}
+
+/// The parts of a `sensor_msgs/msg/Imu` calibration reads.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ImuParts {
+    /// Header stamp, s.
+    pub stamp_s: f64,
+    /// Header frame.
+    pub frame_id: String,
+    /// Orientation quaternion (x, y, z, w); all zero when the IMU gives none.
+    pub orientation: [f64; 4],
+    /// Angular velocity (x, y, z), rad/s, in the IMU frame.
+    pub angular_velocity_radps: [f64; 3],
+}
+
+/// Decodes an Imu's stamp, frame, orientation and angular velocity.
+pub fn decode_imu(buf: &[u8]) -> Result<ImuParts, CdrError> {
+    let mut r = CdrReader::new(buf)?;
+    let (stamp_s, frame_id) = read_header(&mut r)?;
+    let orientation = read_f64s::<4>(&mut r)?;
+    read_f64s::<9>(&mut r)?;
+    let angular_velocity_radps = read_f64s::<3>(&mut r)?;
+    Ok(ImuParts {
+        stamp_s,
+        frame_id,
+        orientation,
+        angular_velocity_radps,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -410,6 +500,49 @@ mod tests {
                 [0.0, 0.0, 0.6, 0.8]
             )
         );
+    }
+
+    #[test]
+    fn twist_odometry_and_imu_decode_what_was_encoded() {
+        assert_eq!(
+            decode_twist(&encode_twist(0.5, -0.25)).unwrap(),
+            (0.5, -0.25)
+        );
+        let o = decode_odometry(&encode_odometry(
+            3.25,
+            "odom",
+            "base_link",
+            [1.0, -2.0, 0.5],
+            [0.0, 0.0, 0.6, 0.8],
+            0.75,
+            0.125,
+        ))
+        .unwrap();
+        assert_eq!(
+            o,
+            OdometryParts {
+                stamp_s: 3.25,
+                position_m: [1.0, -2.0, 0.5],
+                orientation: [0.0, 0.0, 0.6, 0.8],
+                v_mps: 0.75,
+                w_radps: 0.125,
+            }
+        );
+        let i = decode_imu(&encode_imu(
+            4.5,
+            "imu_0_link",
+            [0.0, 0.0, 0.0, 1.0],
+            [0.01, -0.02, 0.375],
+            [0.0, 0.0, 9.8],
+        ))
+        .unwrap();
+        assert_eq!(
+            (i.stamp_s, i.frame_id.as_str(), i.angular_velocity_radps),
+            (4.5, "imu_0_link", [0.01, -0.02, 0.375])
+        );
+        // Truncated payloads are errors, not panics.
+        assert!(decode_odometry(&[0, 1, 0, 0, 1, 2]).is_err());
+        assert!(decode_imu(&[]).is_err());
     }
 
     #[test]

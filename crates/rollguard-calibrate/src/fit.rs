@@ -74,8 +74,10 @@ pub fn steps(
         let w = savgol_filter(&yaw, window, 2, 1, dt)?;
         let px: Vec<f64> = fresh.iter().map(|r| r.position_m.0).collect();
         let py: Vec<f64> = fresh.iter().map(|r| r.position_m.1).collect();
-        // Too short a segment for the position window: no speed for it.
-        let (vx, vy) = if fresh.len() >= speed_window + 2 {
+        // Too short a segment for the position window, or a truth without
+        // positions (the IMU's gyro): no speed for it.
+        let positions = px.iter().chain(&py).all(|x| x.is_finite());
+        let (vx, vy) = if positions && fresh.len() >= speed_window + 2 {
             (
                 savgol_filter(&px, speed_window, 2, 1, dt)?,
                 savgol_filter(&py, speed_window, 2, 1, dt)?,

@@ -236,103 +236,317 @@ pub enum BagLogError {
         source: rollguard_bag::cdr::CdrError,
     },
     /// A topic calibration needs is absent.
-    #[error("`{path}`: no messages on `{topic}` (need the executed command as TwistStamped, `/joint_states` wheel speeds and the true pose on `/tf`)")]
+    #[error(
+        "`{path}`: no {what} on `{topic}` (topics in the bag: {present}); name it with {flag}"
+    )]
     MissingTopic {
         /// Path.
         path: String,
         /// Topic.
-        topic: &'static str,
+        topic: String,
+        /// What was expected there.
+        what: &'static str,
+        /// The flag that names it.
+        flag: &'static str,
+        /// The bag's topics, with their types.
+        present: String,
+    },
+    /// A topic has a type calibration cannot use there.
+    #[error("`{path}`: topic `{topic}` is {found}, expected the {expected}")]
+    WrongType {
+        /// Path.
+        path: String,
+        /// Topic.
+        topic: String,
+        /// The types it may have.
+        expected: &'static str,
+        /// Its type in the bag.
+        found: String,
     },
 }
 
-/// Reads a ROS 2 MCAP bag (as `rollguard sim --log` writes it): the
-/// executed command (`/cmd_vel_out`, TwistStamped), wheel speeds
-/// (`/joint_states`, `left_wheel`/`right_wheel` velocities) and the true pose
-/// (`/tf`). One row per pose; a step is a run of the same command.
+/// Which topics of a bag calibration reads. Each type is taken from the
+/// bag, so one set of names serves the simulator's bags and a robot's.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct BagTopics {
+    /// The executed command: `geometry_msgs/msg/TwistStamped` or `Twist`.
+    pub cmd: String,
+    /// `sensor_msgs/msg/JointState` with the wheels' velocities, rad/s:
+    /// the joints whose names contain `left` and `wheel` are averaged into
+    /// the left side, `right` and `wheel` the right (the simulator's
+    /// `left_wheel`, a Husky's `front_left_wheel_joint` and
+    /// `rear_left_wheel_joint`).
+    pub wheels: String,
+    /// The turn-rate truth: `tf2_msgs/msg/TFMessage` (its first transform)
+    /// or `nav_msgs/msg/Odometry` (its pose), a pose from motion capture,
+    /// lidar or the simulator; or `sensor_msgs/msg/Imu`, whose gyro z (bias
+    /// taken at rest) gives the turn rate only, with no speed truth.
+    pub truth: String,
+}
+
+impl Default for BagTopics {
+    /// What `rollguard sim --log` records.
+    fn default() -> Self {
+        Self {
+            cmd: "/cmd_vel_out".into(),
+            wheels: "/joint_states".into(),
+            truth: "/tf".into(),
+        }
+    }
+}
+
+/// Where a bag's turn-rate truth came from.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Truth {
+    /// A pose (TFMessage or Odometry): yaw and position.
+    Pose,
+    /// The IMU's gyro z, integrated into yaw after the bias is removed:
+    /// turn rate only, no speed truth.
+    Gyro {
+        /// The bias removed, rad/s: the mean gyro z at rest.
+        bias_radps: f64,
+        /// The samples it was taken over (command zero and wheels still);
+        /// 0: there was no rest, and no bias was removed.
+        rest_samples: usize,
+    },
+}
+
+/// A bag as calibration reads it.
+#[derive(Clone, Debug)]
+pub struct BagLog {
+    /// One row per truth sample once a command and wheel speeds are known.
+    pub rows: Vec<Row>,
+    /// Where the truth came from.
+    pub truth: Truth,
+}
+
+/// Wheel speeds below this, rad/s, count as still for the gyro bias (the
+/// DRIVE Husky's wheels read ±0.02 rad/s at rest).
+pub const REST_WHEEL_RADPS: f64 = 0.05;
+
+/// The fewest rest samples the gyro bias is taken from (1 s at 50 Hz);
+/// with fewer, no bias is removed and [`Truth::Gyro`] says so.
+pub const MIN_REST_SAMPLES: usize = 50;
+
+/// Reads a ROS 2 MCAP bag as `rollguard sim --log` writes it (the default
+/// [`BagTopics`]). One row per pose; a step is a run of the same command.
 pub fn read_bag(path: &std::path::Path) -> Result<Vec<Row>, BagLogError> {
-    use rollguard_bag::msgs::{decode_joint_state, decode_tf, decode_twist_stamped};
+    read_bag_topics(path, &BagTopics::default()).map(|b| b.rows)
+}
+
+enum TruthMsg {
+    Pose(f64, f64, f64),
+    Gyro(f64),
+}
+
+/// One truth sample: log time, s, the command and wheel speeds then, and
+/// the truth.
+type Sample = (f64, (f64, f64), (f64, f64), TruthMsg);
+
+/// Reads a ROS 2 MCAP bag's command, wheel speeds and truth from `topics`
+/// (types from the bag). One row per truth sample; a step is a run of the
+/// same command.
+pub fn read_bag_topics(path: &std::path::Path, topics: &BagTopics) -> Result<BagLog, BagLogError> {
+    use rollguard_bag::msgs::{
+        decode_imu, decode_joint_state, decode_odometry, decode_tf, decode_twist,
+        decode_twist_stamped,
+    };
     let p = path.display().to_string();
-    let msgs = rollguard_bag::read_bag(path)?;
+    let (msgs, bag_topics) = rollguard_bag::read_bag_with_topics(path)?;
+    let present = || {
+        let list: Vec<String> = bag_topics
+            .iter()
+            .map(|t| format!("{} [{}]", t.topic, t.type_name))
+            .collect();
+        if list.is_empty() {
+            "none".to_string()
+        } else {
+            list.join(", ")
+        }
+    };
+    let type_of = |topic: &str| {
+        bag_topics
+            .iter()
+            .find(|t| t.topic == topic)
+            .map(|t| t.type_name.clone())
+    };
+    let missing = |topic: &str, what: &'static str, flag: &'static str| BagLogError::MissingTopic {
+        path: p.clone(),
+        topic: topic.to_string(),
+        what,
+        flag,
+        present: present(),
+    };
+    let wrong = |topic: &str, expected: &'static str, found: String| BagLogError::WrongType {
+        path: p.clone(),
+        topic: topic.to_string(),
+        expected,
+        found,
+    };
+    const CMD: &str = "executed command (geometry_msgs/msg/TwistStamped or Twist)";
+    const WHEELS: &str = "wheel speeds (sensor_msgs/msg/JointState)";
+    const TRUTH: &str =
+        "turn-rate truth (tf2_msgs/msg/TFMessage, nav_msgs/msg/Odometry or sensor_msgs/msg/Imu)";
+    let cmd_type = type_of(&topics.cmd).ok_or_else(|| missing(&topics.cmd, CMD, "--cmd-topic"))?;
+    let cmd_stamped = match cmd_type.as_str() {
+        "geometry_msgs/msg/TwistStamped" => true,
+        "geometry_msgs/msg/Twist" => false,
+        _ => return Err(wrong(&topics.cmd, CMD, cmd_type)),
+    };
+    let wheels_type =
+        type_of(&topics.wheels).ok_or_else(|| missing(&topics.wheels, WHEELS, "--wheels-topic"))?;
+    if wheels_type != "sensor_msgs/msg/JointState" {
+        return Err(wrong(&topics.wheels, WHEELS, wheels_type));
+    }
+    let truth_type =
+        type_of(&topics.truth).ok_or_else(|| missing(&topics.truth, TRUTH, "--truth-topic"))?;
+    let gyro = match truth_type.as_str() {
+        "tf2_msgs/msg/TFMessage" | "nav_msgs/msg/Odometry" => false,
+        "sensor_msgs/msg/Imu" => true,
+        _ => return Err(wrong(&topics.truth, TRUTH, truth_type)),
+    };
     let decode_err = |topic: &str, source| BagLogError::Decode {
         path: p.clone(),
         topic: topic.into(),
         source,
     };
     let (mut cmd, mut wheels) = (None::<(f64, f64)>, None::<(f64, f64)>);
-    let (mut rows, mut pose_count, mut step, mut last_cmd) =
-        (Vec::new(), 0i64, 0i64, None::<(f64, f64)>);
     let (mut seen_cmd, mut seen_wheels) = (false, false);
+    // (log time s, command, wheels, truth) per truth sample.
+    let mut samples: Vec<Sample> = Vec::new();
     for m in &msgs {
-        match m.topic.as_str() {
-            "/cmd_vel_out" => {
-                let (_, _, v, w) =
-                    decode_twist_stamped(&m.data).map_err(|e| decode_err(&m.topic, e))?;
-                cmd = Some((v, w));
-                seen_cmd = true;
+        let t_s = m.log_time_ns as f64 * 1e-9;
+        if m.topic == topics.cmd {
+            let (v, w) = if cmd_stamped {
+                decode_twist_stamped(&m.data).map(|(_, _, v, w)| (v, w))
+            } else {
+                decode_twist(&m.data)
             }
-            "/joint_states" => {
-                let (names, vel) =
-                    decode_joint_state(&m.data).map_err(|e| decode_err(&m.topic, e))?;
-                let get = |n: &str| {
-                    names
-                        .iter()
-                        .position(|x| x == n)
-                        .and_then(|i| vel.get(i))
-                        .copied()
-                };
-                if let (Some(l), Some(r)) = (get("left_wheel"), get("right_wheel")) {
-                    wheels = Some((l, r));
-                    seen_wheels = true;
-                }
+            .map_err(|e| decode_err(&m.topic, e))?;
+            cmd = Some((v, w));
+            seen_cmd = true;
+        } else if m.topic == topics.wheels {
+            let (names, vel) = decode_joint_state(&m.data).map_err(|e| decode_err(&m.topic, e))?;
+            if let (Some(l), Some(r)) = (
+                side_speed(&names, &vel, "left"),
+                side_speed(&names, &vel, "right"),
+            ) {
+                wheels = Some((l, r));
+                seen_wheels = true;
             }
-            "/tf" => {
+        } else if m.topic == topics.truth {
+            let truth = if gyro {
+                let imu = decode_imu(&m.data).map_err(|e| decode_err(&m.topic, e))?;
+                TruthMsg::Gyro(imu.angular_velocity_radps[2])
+            } else if truth_type == "nav_msgs/msg/Odometry" {
+                let o = decode_odometry(&m.data).map_err(|e| decode_err(&m.topic, e))?;
+                TruthMsg::Pose(yaw_of(o.orientation), o.position_m[0], o.position_m[1])
+            } else {
                 let Some((_, _, _, pos, q)) =
                     decode_tf(&m.data).map_err(|e| decode_err(&m.topic, e))?
                 else {
                     continue;
                 };
-                let (Some(c), Some(wh)) = (cmd, wheels) else {
-                    continue;
-                };
-                if last_cmd != Some(c) {
-                    step += 1;
-                    last_cmd = Some(c);
-                }
-                pose_count += 1;
-                let yaw = (2.0 * (q[3] * q[2] + q[0] * q[1]))
-                    .atan2(1.0 - 2.0 * (q[1] * q[1] + q[2] * q[2]));
-                rows.push(Row {
-                    t_s: m.log_time_ns as f64 * 1e-9,
-                    cmd: c,
-                    wheels_radps: wh,
-                    yaw_rad: yaw,
-                    position_m: (pos[0], pos[1]),
-                    pose_index: Some(pose_count),
-                    step: Some(step),
-                });
+                TruthMsg::Pose(yaw_of(q), pos[0], pos[1])
+            };
+            if let (Some(c), Some(wh)) = (cmd, wheels) {
+                samples.push((t_s, c, wh, truth));
             }
-            _ => {}
         }
     }
     if !seen_cmd {
-        return Err(BagLogError::MissingTopic {
-            path: p,
-            topic: "/cmd_vel_out",
-        });
+        return Err(missing(&topics.cmd, CMD, "--cmd-topic"));
     }
     if !seen_wheels {
-        return Err(BagLogError::MissingTopic {
-            path: p,
-            topic: "/joint_states",
+        return Err(missing(
+            &topics.wheels,
+            "wheel speeds (JointState velocities of joints named *left*wheel* and *right*wheel*)",
+            "--wheels-topic",
+        ));
+    }
+    if samples.is_empty() {
+        return Err(missing(&topics.truth, TRUTH, "--truth-topic"));
+    }
+    let truth = if gyro {
+        let rest: Vec<f64> = samples
+            .iter()
+            .filter(|(_, c, wh, _)| {
+                *c == (0.0, 0.0) && wh.0.abs() < REST_WHEEL_RADPS && wh.1.abs() < REST_WHEEL_RADPS
+            })
+            .filter_map(|(.., t)| match t {
+                TruthMsg::Gyro(g) if g.is_finite() => Some(*g),
+                _ => None,
+            })
+            .collect();
+        let (bias_radps, rest_samples) = if rest.len() >= MIN_REST_SAMPLES {
+            (rest.iter().sum::<f64>() / rest.len() as f64, rest.len())
+        } else {
+            (0.0, 0)
+        };
+        Truth::Gyro {
+            bias_radps,
+            rest_samples,
+        }
+    } else {
+        Truth::Pose
+    };
+    let bias = match truth {
+        Truth::Gyro { bias_radps, .. } => bias_radps,
+        Truth::Pose => 0.0,
+    };
+    let (mut rows, mut step, mut last_cmd, mut yaw, mut last_t) =
+        (Vec::new(), 0i64, None::<(f64, f64)>, 0.0f64, None::<f64>);
+    for (k, (t_s, c, wh, tm)) in samples.into_iter().enumerate() {
+        if last_cmd != Some(c) {
+            step += 1;
+            last_cmd = Some(c);
+        }
+        let (yaw_rad, position_m) = match tm {
+            TruthMsg::Pose(y, x, py) => (y, (x, py)),
+            TruthMsg::Gyro(g) => {
+                // The rate over the interval before this sample (a gap of
+                // more than 1 s is not integrated across).
+                if let Some(t0) = last_t {
+                    let dt = t_s - t0;
+                    if dt > 0.0 && dt <= 1.0 && g.is_finite() {
+                        yaw += (g - bias) * dt;
+                    }
+                }
+                (yaw, (f64::NAN, f64::NAN))
+            }
+        };
+        last_t = Some(t_s);
+        rows.push(Row {
+            t_s,
+            cmd: c,
+            wheels_radps: wh,
+            yaw_rad,
+            position_m,
+            pose_index: Some(k as i64 + 1),
+            step: Some(step),
         });
     }
-    if rows.is_empty() {
-        return Err(BagLogError::MissingTopic {
-            path: p,
-            topic: "/tf",
-        });
+    Ok(BagLog { rows, truth })
+}
+
+/// The mean velocity of the joints whose lower-case names contain `side`
+/// and `wheel`; None when there is none (or a velocity is missing).
+fn side_speed(names: &[String], vel: &[f64], side: &str) -> Option<f64> {
+    let mut sum = 0.0;
+    let mut n = 0usize;
+    for (i, name) in names.iter().enumerate() {
+        let lower = name.to_ascii_lowercase();
+        if lower.contains(side) && lower.contains("wheel") {
+            sum += *vel.get(i)?;
+            n += 1;
+        }
     }
-    Ok(rows)
+    (n > 0).then(|| sum / n as f64)
+}
+
+/// Yaw of a quaternion (x, y, z, w), rad.
+fn yaw_of(q: [f64; 4]) -> f64 {
+    (2.0 * (q[3] * q[2] + q[0] * q[1])).atan2(1.0 - 2.0 * (q[1] * q[1] + q[2] * q[2]))
 }
 
 /// The log's runs of consecutive rows that share one step number, in order,

@@ -434,11 +434,24 @@ pub fn calibrate_steps(
     // The speed envelope, the same way in |v_c|; steps too short for the
     // position window have no speed.
     let v_max = base.limits.v_max_mps;
-    let (speed_envelope, speed_heldout_coverage) =
+    // A truth without positions (the IMU's gyro) has no speed at all: the
+    // base file's speed bound is kept, with no held-out figure.
+    let has_speed = all.iter().any(|s| !s.v_measured.is_empty());
+    let (speed_envelope, speed_heldout_coverage) = if has_speed {
         fit_channel(&everything, &halves, opt, v_max, &|s| {
             (!s.v_measured.is_empty()).then(|| (s.cmd.0.abs(), &s.v_measured, model_v(s.cmd)))
         })
-        .ok_or(CalibrationError::TooFewSteps(all.len()))?;
+        .ok_or(CalibrationError::TooFewSteps(all.len()))?
+    } else {
+        let q = base.error_bounds.speed_vs_v;
+        (
+            Envelope {
+                coefficients: [q.c2, q.c1, q.c0],
+                points: Vec::new(),
+            },
+            f64::NAN,
+        )
+    };
     let v_score = |f: &dyn Fn(&Step) -> f64| {
         let s = score(
             all.iter()
@@ -451,7 +464,7 @@ pub fn calibrate_steps(
     };
     // An error bound as large as the top speed says the ground truth cannot
     // resolve speed (ICP glitches, a slipping robot): keep the base file's.
-    let speed_envelope_used = {
+    let speed_envelope_used = has_speed && {
         let c = speed_envelope.coefficients;
         c[0] * v_max * v_max + c[1] * v_max + c[2] < v_max
     };
@@ -510,7 +523,9 @@ pub fn fitted_platform_text(base_text: &str, c: &Calibration, provenance: &str) 
         },
         c.model.rms_radps,
         c.heldout_coverage,
-        if c.speed_envelope_used {
+        if c.speed_envelope.points.is_empty() {
+            "# speed_vs_v and speed_vs_w are the base file's: the ground truth has no positions (the IMU gyro), so it has no speed.\n".to_string()
+        } else if c.speed_envelope_used {
             format!("# speed_vs_v is fitted (model RMS {:.4} m/s, held-out coverage {:.3}); speed_vs_w is zeroed likewise.\n", c.speed_model.rms_mps, c.speed_heldout_coverage)
         } else {
             format!("# speed_vs_v and speed_vs_w are the base file's: the fitted speed envelope ({:.3} v² + {:.3} |v| + {:.3} m/s) reaches the top speed, so the ground truth does not resolve speed.\n", sv[0], sv[1], sv[2])

@@ -183,19 +183,26 @@ pub fn markdown(c: &Calibration, source: &str, figures: &[(String, String)]) -> 
         let _ = writeln!(m, "| {name} | {:.4} | {:.4} |", s.rms_radps, s.max_radps);
     }
     let sv = c.speed_envelope.coefficients;
-    let _ = writeln!(
-        m,
-        "\n- speed error bound: {:.5}·v² + {:.5}·|v| + {:.5} m/s, held-out coverage {:.4}{}\n",
-        sv[0],
-        sv[1],
-        sv[2],
-        c.speed_heldout_coverage,
-        if c.speed_envelope_used {
-            ""
-        } else {
-            " — **not used**: it reaches the top speed, so the ground truth does not resolve speed (the fitted file keeps the base speed bounds)"
-        }
-    );
+    if c.speed_envelope.points.is_empty() {
+        let _ = writeln!(
+            m,
+            "\n- speed error bound: not fitted — the ground truth has no positions (the IMU gyro gives the turn rate only); the fitted file keeps the base speed bounds\n"
+        );
+    } else {
+        let _ = writeln!(
+            m,
+            "\n- speed error bound: {:.5}·v² + {:.5}·|v| + {:.5} m/s, held-out coverage {:.4}{}\n",
+            sv[0],
+            sv[1],
+            sv[2],
+            c.speed_heldout_coverage,
+            if c.speed_envelope_used {
+                ""
+            } else {
+                " — **not used**: it reaches the top speed, so the ground truth does not resolve speed (the fitted file keeps the base speed bounds)"
+            }
+        );
+    }
     let _ = writeln!(
         m,
         "| predictor of the forward speed | RMS, m/s | max, m/s |\n|---|---|---|"

@@ -30,7 +30,7 @@ pub use monitor_file::{
     parse_monitor_file, parse_settings, MonitorFile, RawMonitor, RawMonitorFile,
 };
 pub use node_file::{
-    CommandType, FailurePolicy, IdlePolicy, ImuMount, NodeSettings, RawCommandType,
+    resolve_topic, CommandType, FailurePolicy, IdlePolicy, ImuMount, NodeSettings, RawCommandType,
     RawFailurePolicy, RawIdlePolicy, RawImu, RawNode, RawTimeouts, RawTopics, Timeouts, Topics,
 };
 pub use platform_file::{parse_platform, RawPlatformFile};

@@ -488,6 +488,23 @@ impl RawNode {
     }
 }
 
+/// The absolute ROS name of `topic` in `namespace`: an absolute `topic`
+/// as it is, a relative one under the namespace (`/` for none), as rcl
+/// resolves them (`cmd_vel` in `/a200_0000` is `/a200_0000/cmd_vel`).
+pub fn resolve_topic(namespace: &str, topic: &str) -> String {
+    if topic.starts_with('/') {
+        return topic.to_string();
+    }
+    let ns = namespace.trim_end_matches('/');
+    if ns.is_empty() {
+        format!("/{topic}")
+    } else if ns.starts_with('/') {
+        format!("{ns}/{topic}")
+    } else {
+        format!("/{ns}/{topic}")
+    }
+}
+
 #[cfg(test)]
 #[allow(clippy::unwrap_used)]
 mod tests {

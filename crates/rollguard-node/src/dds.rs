@@ -350,17 +350,7 @@ pub struct Published {
 /// no other DDS participant uses, so the node resolves names itself and hands
 /// ros2-client absolute ones.
 pub fn resolve_topic(namespace: &str, topic: &str) -> String {
-    if topic.starts_with('/') {
-        return topic.to_string();
-    }
-    let ns = namespace.trim_end_matches('/');
-    if ns.is_empty() {
-        format!("/{topic}")
-    } else if ns.starts_with('/') {
-        format!("{ns}/{topic}")
-    } else {
-        format!("/{ns}/{topic}")
-    }
+    rollguard_config::resolve_topic(namespace, topic)
 }
 
 fn topic(

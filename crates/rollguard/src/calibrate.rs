@@ -4,7 +4,7 @@ use std::ffi::OsString;
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
-use rollguard_calibrate::log::{read_bag, read_csv, ColumnMap};
+use rollguard_calibrate::log::{read_bag_topics, read_csv, BagTopics, ColumnMap, Truth};
 use rollguard_calibrate::pipeline::{
     calibrate_logs, fitted_platform_text, log_steps, LogSteps, Options,
 };
@@ -27,6 +27,7 @@ USAGE:
                         [--log-track-m B] [--json]
     rollguard calibrate --check PLATFORM LOG.csv|BAG.mcap... [--report DIR] [--wheel-radius-m R]
                         [--log-track-m B] [--json]
+    bags also: [--config NODE.toml] [--cmd-topic T] [--wheels-topic T] [--truth-topic T]
 
 OPTIONS:
     --platform BASE      platform to start from: husky, jackal or a file [default: husky]
@@ -66,9 +67,21 @@ the RMS of the command, Eq. 1 on the wheels and the model against the truth,
 and the bound's mean half-width over the points. --report DIR writes
 report.md and check.svg. Exit 0 whatever the verdict.
 
-Logs ending in .mcap (any case) are ROS 2 bags, as `rollguard sim --log` writes
-them: the executed command (/cmd_vel_out), wheel speeds (/joint_states) and
-the true pose (/tf). Anything else is read as CSV (at most 512 MiB a file).
+Logs ending in .mcap (any case) are ROS 2 bags. Three topics are read, each
+with the type the bag records:
+    --cmd-topic T        the executed command: TwistStamped or Twist [default: /cmd_vel_out]
+    --wheels-topic T     JointState: the joints named *left*wheel* averaged into the left
+                         side, *right*wheel* the right [default: /joint_states]
+    --truth-topic T      turn-rate truth: a pose (TFMessage, its first transform; Odometry,
+                         its pose) from motion capture, lidar or the simulator, or the IMU
+                         (sensor_msgs/Imu): its gyro z, the bias taken as its mean while the
+                         command is zero and the wheels still (>= 1 s at 50 Hz), gives the
+                         turn rate only, no speed truth [default: /tf]
+    --config NODE.toml   take them from a node config: its namespace, [node.topics] cmd_out
+                         (command) and imu (truth), and platform/joint_states, as on a
+                         Clearpath robot (config/husky-a200-jazzy.toml); flags override
+The defaults are what `rollguard sim --log` records. Relative names resolve in
+the config's namespace (or /). Anything else is read as CSV (at most 512 MiB).
 
 --out and --report are checked before any log is read, must not overwrite a
 log or the base platform, and are written together once the fit is done.
@@ -121,6 +134,40 @@ pub(crate) struct ReadLog {
     pub wheel_radius_m: f64,
     /// logged w -> platform w, when `--log-track-m` applies.
     pub turn_command_scale: Option<f64>,
+    /// A bag's turn-rate truth (None: a CSV log's pose columns).
+    pub truth: Option<Truth>,
+}
+
+/// A bag truth as JSON: `pose`, or the gyro with its bias.
+pub(crate) fn truth_json(t: Option<Truth>) -> serde_json::Value {
+    match t {
+        None | Some(Truth::Pose) => json!({"source": "pose"}),
+        Some(Truth::Gyro {
+            bias_radps,
+            rest_samples,
+        }) => json!({
+            "source": "imu_gyro",
+            "bias_radps": num(bias_radps),
+            "rest_samples": rest_samples,
+        }),
+    }
+}
+
+/// One line on a bag's truth for the text output, if it is the gyro.
+pub(crate) fn truth_note(name: &str, t: Option<Truth>) -> Option<String> {
+    match t? {
+        Truth::Pose => None,
+        Truth::Gyro { rest_samples: 0, .. } => Some(format!(
+            "  NOTE: {name}: turn-rate truth is the IMU gyro; no rest period (>= {} samples with the command zero and the wheels still), so no bias was removed; no speed truth",
+            rollguard_calibrate::log::MIN_REST_SAMPLES
+        )),
+        Truth::Gyro {
+            bias_radps,
+            rest_samples,
+        } => Some(format!(
+            "  {name}: turn-rate truth is the IMU gyro, bias {bias_radps:+.5} rad/s removed (mean of {rest_samples} samples at rest); no speed truth"
+        )),
+    }
 }
 
 /// Reads every log, maps its commands onto `platform`'s controller where
@@ -129,14 +176,18 @@ fn read_logs(
     logs: &[PathBuf],
     radius: &PerLog,
     log_track: &PerLog,
+    topics: &BagTopics,
     platform: &rollguard_core::Platform,
 ) -> Result<Vec<ReadLog>> {
     let is_bag = |p: &PathBuf| rollguard_bag::is_mcap_file(p);
     let track_c = platform.geometry.track_m * platform.kinematics.controller_track_multiplier;
     let mut out = Vec::new();
     for (k, log) in logs.iter().enumerate() {
+        let mut truth = None;
         let mut rows = if is_bag(log) {
-            read_bag(log).map_err(|e| UsageError(e.to_string()))?
+            let b = read_bag_topics(log, topics).map_err(|e| UsageError(e.to_string()))?;
+            truth = Some(b.truth);
+            b.rows
         } else {
             let text =
                 rollguard_config::read_text(log, rollguard_config::MAX_CSV_BYTES, "CSV log")?;
@@ -160,9 +211,42 @@ fn read_logs(
             rows,
             wheel_radius_m: radius.get(k).unwrap_or(default_radius),
             turn_command_scale: scale,
+            truth,
         });
     }
     Ok(out)
+}
+
+/// The bag topics: the simulator's by default; from a node config file
+/// (`--config`: its namespace, `[node.topics]` cmd_out as the executed
+/// command, imu as the truth, and `platform/joint_states` in the namespace,
+/// where Clearpath's controllers publish them); each `--*-topic` flag
+/// overrides. Relative names resolve in the config's namespace (or `/`).
+fn bag_topics(config: Option<&std::path::Path>, flags: [Option<String>; 3]) -> Result<BagTopics> {
+    let (ns, base) = match config {
+        Some(path) => {
+            let file = rollguard_config::load_monitor_file(path)?;
+            let n = file.node;
+            (
+                n.namespace.clone(),
+                BagTopics {
+                    cmd: n.topics.cmd_out.clone(),
+                    wheels: "platform/joint_states".into(),
+                    truth: n.topics.imu.clone(),
+                },
+            )
+        }
+        None => ("/".to_string(), BagTopics::default()),
+    };
+    let [cmd, wheels, truth] = flags;
+    let pick = |flag: Option<String>, dflt: String| {
+        rollguard_config::resolve_topic(&ns, &flag.unwrap_or(dflt))
+    };
+    Ok(BagTopics {
+        cmd: pick(cmd, base.cmd),
+        wheels: pick(wheels, base.wheels),
+        truth: pick(truth, base.truth),
+    })
 }
 
 /// Checks the logs exist before any output is created (a missing log is a
@@ -228,6 +312,8 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
     let (mut radius, mut log_track) = (PerLog::default(), PerLog::default());
     let mut fit_only: Vec<&str> = Vec::new();
     let mut report: Option<PathBuf> = None;
+    let mut topic_flags: [Option<String>; 3] = [None, None, None];
+    let mut node_config: Option<PathBuf> = None;
     while let Some(o) = args::next(&mut p)? {
         if let args::Opt::Value(v) = &o {
             logs.push(PathBuf::from(v));
@@ -262,6 +348,10 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
             "log-track-m" => log_track
                 .0
                 .push((logs.len(), positive(&mut p, "log-track-m", 0.05, 20.0)?)),
+            "cmd-topic" => topic_flags[0] = Some(args::string(&mut p, "cmd-topic")?),
+            "wheels-topic" => topic_flags[1] = Some(args::string(&mut p, "wheels-topic")?),
+            "truth-topic" => topic_flags[2] = Some(args::string(&mut p, "truth-topic")?),
+            "config" => node_config = Some(PathBuf::from(p.value()?)),
             "json" => as_json = true,
             "help" => {
                 print!("{HELP}");
@@ -273,6 +363,7 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
     if logs.is_empty() {
         return Err(UsageError(format!("no log given\n\n{HELP}")).into());
     }
+    let topics = bag_topics(node_config.as_deref(), topic_flags)?;
     if let Some(file) = check {
         if platform.is_some() {
             fit_only.push("--platform");
@@ -283,7 +374,7 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
             ))
             .into());
         }
-        return check::run(&file, &logs, &radius, &log_track, report, as_json);
+        return check::run(&file, &logs, &radius, &log_track, &topics, report, as_json);
     }
     let platform = platform.unwrap_or_else(|| "husky".to_string());
     opt.fit_multiplier = log_track.0.is_empty();
@@ -298,7 +389,7 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
         outputs::prepare_dir(&inputs, "--report", dir, &REPORT_FILES)?;
     }
     let started = std::time::Instant::now();
-    let read = read_logs(&logs, &radius, &log_track, &base.platform)?;
+    let read = read_logs(&logs, &radius, &log_track, &topics, &base.platform)?;
     let row_count: usize = read.iter().map(|l| l.rows.len()).sum();
     let cut_logs = read
         .iter()
@@ -410,6 +501,7 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
             "log": l.name,
             "wheel_radius_m": l.wheel_radius_m,
             "turn_command_scale": l.turn_command_scale.map(num),
+            "truth": truth_json(l.truth),
         })).collect::<Vec<_>>(),
         "controller_track_multiplier_fitted": opt.fit_multiplier,
         "rows": row_count,
@@ -454,6 +546,11 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
             blind_note(n)
         );
     }
+    for l in &read {
+        if let Some(note) = truth_note(&l.name, l.truth) {
+            println!("{note}");
+        }
+    }
     for l in read.iter().filter(|l| l.turn_command_scale.is_some()) {
         println!(
             "  {}: logged w x {:.4} = the platform controller's command (--log-track-m); controller_track_multiplier kept at the base file's {:.4}",
@@ -489,29 +586,44 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
         "  envelope |e_w| <= {:.4} w² + {:.4} |w| + {:.4}   held-out coverage {:.3}",
         e[0], e[1], e[2], c.heldout_coverage
     );
-    println!(
-        "  speed RMS / max: command {:.3}/{:.3}, model {:.3}/{:.3} m/s",
-        c.speed_command.rms_mps,
-        c.speed_command.max_mps,
-        c.speed_model.rms_mps,
-        c.speed_model.max_mps
-    );
-    println!(
-        "  envelope |e_v| <= {:.4} v² + {:.4} |v| + {:.4}   held-out coverage {:.3}{}",
-        sv[0],
-        sv[1],
-        sv[2],
-        c.speed_heldout_coverage,
-        if c.speed_envelope_used {
-            ""
+    let has_speed = !c.speed_envelope.points.is_empty();
+    if has_speed {
+        println!(
+            "  speed RMS / max: command {:.3}/{:.3}, model {:.3}/{:.3} m/s",
+            c.speed_command.rms_mps,
+            c.speed_command.max_mps,
+            c.speed_model.rms_mps,
+            c.speed_model.max_mps
+        );
+        println!(
+            "  envelope |e_v| <= {:.4} v² + {:.4} |v| + {:.4}   held-out coverage {:.3}{}",
+            sv[0],
+            sv[1],
+            sv[2],
+            c.speed_heldout_coverage,
+            if c.speed_envelope_used {
+                ""
+            } else {
+                "\n  NOTE: the speed envelope reaches the top speed (ground-truth glitches?); the fitted file keeps the base speed bounds"
+            }
+        );
+    } else {
+        println!(
+            "  speed: no speed truth (the IMU gyro gives the turn rate only): not fitted; the fitted file keeps the base speed bounds"
+        );
+    }
+    // A number, or a dash where there is none (no speed truth).
+    let cell = |x: f64, width: usize, prec: usize| {
+        if x.is_finite() {
+            format!("{x:>width$.prec$}")
         } else {
-            "\n  NOTE: the speed envelope reaches the top speed (ground-truth glitches?); the fitted file keeps the base speed bounds"
+            format!("{:>width$}", "—")
         }
-    );
+    };
     println!("\n  step   cmd v   cmd w   meas w  model w  Eq.1 w   MSE     max|err|  meas v  model v max|e_v|");
     for s in &c.steps {
         println!(
-            "  {:>4} {:>7.3} {:>7.3} {:>8.3} {:>8.3} {:>7.3} {:>8.5} {:>8.4} {:>7.3} {:>8.3} {:>7.4}",
+            "  {:>4} {:>7.3} {:>7.3} {:>8.3} {:>8.3} {:>7.3} {:>8.5} {:>8.4} {} {:>8.3} {}",
             s.label,
             s.cmd.0,
             s.cmd.1,
@@ -520,9 +632,9 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
             s.mean_kinematic,
             s.mse_model,
             s.max_model,
-            s.mean_v_measured,
+            cell(s.mean_v_measured, 7, 3),
             s.v_model,
-            s.max_v_model
+            cell(if has_speed { s.max_v_model } else { f64::NAN }, 7, 4)
         );
     }
     if let Some(p) = &out {

@@ -8,9 +8,10 @@ use rollguard_calibrate::check::{check, CheckScore};
 use rollguard_calibrate::pipeline::{truth_sight, LogSteps, Options, TruthSight};
 use serde_json::{json, Value};
 
-use super::{check_inputs, cut, read_logs, PerLog};
+use super::{check_inputs, cut, read_logs, truth_json, truth_note, PerLog};
 use crate::output::num;
 use crate::outputs::{self, Inputs, Outputs};
+use rollguard_calibrate::log::BagTopics;
 
 /// The report's files.
 const REPORT_FILES: [&str; 2] = ["report.md", "check.svg"];
@@ -74,6 +75,7 @@ pub(super) fn run(
     logs: &[PathBuf],
     radius: &PerLog,
     log_track: &PerLog,
+    topics: &BagTopics,
     report: Option<PathBuf>,
     as_json: bool,
 ) -> Result<()> {
@@ -86,7 +88,7 @@ pub(super) fn run(
         outputs::prepare_dir(&inputs, "--report", dir, &REPORT_FILES)?;
     }
     let opt = Options::default();
-    let read = read_logs(logs, radius, log_track, platform)?;
+    let read = read_logs(logs, radius, log_track, topics, platform)?;
     let cut_logs: Vec<LogSteps> = read
         .iter()
         .map(|l| cut(l, &opt))
@@ -118,6 +120,7 @@ pub(super) fn run(
             j["wheel_radius_m"] = json!(r.wheel_radius_m);
             j["turn_command_scale"] = r.turn_command_scale.map_or(Value::Null, num);
             j["truth_sees_turn"] = json!(s.sees_turn);
+            j["truth"] = truth_json(r.truth);
             if !s.sees_turn {
                 j["note"] = json!(blind_reason(s));
             }
@@ -167,6 +170,11 @@ pub(super) fn run(
         eb.turn_rate_vs_v.c1,
         eb.turn_rate_vs_v.c0
     );
+    for r in &read {
+        if let Some(note) = truth_note(&r.name, r.truth) {
+            println!("{note}");
+        }
+    }
     for r in read.iter().filter(|r| r.turn_command_scale.is_some()) {
         println!(
             "  {}: logged w x {:.4} (--log-track-m)",
