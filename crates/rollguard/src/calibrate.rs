@@ -53,7 +53,11 @@ OPTIONS:
 several times, each applies to the logs after it (the logs before the first
 take the first).
 
-SEVERAL LOGS: each log is cut into steps on its own. A log whose ground
+SEVERAL LOGS: each log is cut into steps on its own. The headline of a joint
+fit is its leave-one-log-out coverage: each fitted log scored (as --check
+scores it) by the fit on the others, point and step coverage overall and
+per log (`leave_one_log_out` in --json); the within-log held-out coverage
+overstates what the next log sees. A log whose ground
 truth does not see the robot turn (its beta fit is implausible: the wheels
 turned in the air) is kept out of the beta, multiplier and envelope fits,
 with a message; there is no powertrain fit yet, so it is unused. If no log
@@ -282,6 +286,80 @@ fn provenance(used: &[&str], excluded: &[&str], read: &[ReadLog]) -> String {
     s
 }
 
+/// Leave-one-log-out scores of a joint fit: each fitted log scored, as
+/// `--check` scores it, by the platform fitted on the other fitted logs.
+struct LeaveOneLogOut {
+    per_log: Vec<(String, rollguard_calibrate::check::CheckScore)>,
+    /// Logs that could not be scored, and why.
+    skipped: Vec<String>,
+    points: usize,
+    steps: usize,
+    point_coverage: f64,
+    step_coverage: f64,
+}
+
+/// [`LeaveOneLogOut`] over the `used` logs; None with fewer than two.
+fn leave_one_log_out(
+    cut_logs: &[LogSteps],
+    used: &[&str],
+    base: &rollguard_core::Platform,
+    base_text: &str,
+    opt: &Options,
+) -> Option<LeaveOneLogOut> {
+    let fitted: Vec<&LogSteps> = cut_logs
+        .iter()
+        .filter(|l| used.contains(&l.name.as_str()))
+        .collect();
+    if fitted.len() < 2 {
+        return None;
+    }
+    let mut out = LeaveOneLogOut {
+        per_log: Vec::new(),
+        skipped: Vec::new(),
+        points: 0,
+        steps: 0,
+        point_coverage: f64::NAN,
+        step_coverage: f64::NAN,
+    };
+    let (mut inside_points, mut inside_steps) = (0.0, 0.0);
+    for held in &fitted {
+        let others: Vec<LogSteps> = fitted
+            .iter()
+            .filter(|l| l.name != held.name)
+            .map(|l| (*l).clone())
+            .collect();
+        let platform = calibrate_logs(&others, base, opt)
+            .map_err(|e| e.to_string())
+            .and_then(|f| {
+                if !f.calibration.beta_fitted {
+                    return Err("the other logs' truth does not see the turn".to_string());
+                }
+                let text = fitted_platform_text(base_text, &f.calibration, "leave-one-log-out");
+                rollguard_config::parse_platform("leave-one-log-out", &text)
+                    .map(|p| p.platform)
+                    .map_err(|e| e.to_string())
+            });
+        match platform {
+            Ok(p) => {
+                let sc = rollguard_calibrate::check::check(&held.steps, &p);
+                if sc.points > 0 {
+                    inside_points += sc.point_coverage * sc.points as f64;
+                    inside_steps += sc.step_coverage * sc.steps.len() as f64;
+                    out.points += sc.points;
+                    out.steps += sc.steps.len();
+                }
+                out.per_log.push((held.name.clone(), sc));
+            }
+            Err(why) => out.skipped.push(format!("{}: {why}", held.name)),
+        }
+    }
+    if out.points > 0 {
+        out.point_coverage = inside_points / out.points as f64;
+        out.step_coverage = inside_steps / out.steps as f64;
+    }
+    Some(out)
+}
+
 /// Cuts a read log into steps; a log without a single step is bad input.
 fn cut(log: &ReadLog, opt: &Options) -> Result<LogSteps> {
     let mut o = *opt;
@@ -412,6 +490,18 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
             None => "no beta fit".to_string(),
         }
     };
+    let base_text = match rollguard_config::BUILTIN_PLATFORMS
+        .iter()
+        .find(|(n, _)| *n == platform)
+    {
+        Some((_, t)) => t.to_string(),
+        None => rollguard_config::read_text(
+            std::path::Path::new(&platform),
+            rollguard_config::MAX_TOML_BYTES,
+            "TOML file",
+        )?,
+    };
+    let lolo = leave_one_log_out(&cut_logs, &used, &base.platform, &base_text, &opt);
     let elapsed_s = started.elapsed().as_secs_f64();
     let mut written = Outputs::new(&inputs, "--out");
     if let Some(path) = &out {
@@ -422,17 +512,6 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
             ))
             .into());
         }
-        let base_text = match rollguard_config::BUILTIN_PLATFORMS
-            .iter()
-            .find(|(n, _)| *n == platform)
-        {
-            Some((_, t)) => t.to_string(),
-            None => rollguard_config::read_text(
-                std::path::Path::new(&platform),
-                rollguard_config::MAX_TOML_BYTES,
-                "TOML file",
-            )?,
-        };
         let text = fitted_platform_text(&base_text, c, &provenance(&used, &excluded, &read));
         rollguard_config::parse_platform(&path.display().to_string(), &text)
             .context("the fitted platform file does not validate")?;
@@ -514,6 +593,20 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
         "turn_rate_error_vs_w": [num(e[0]), num(e[1]), num(e[2])],
         "turn_rate_error_vs_v": [0.0, 0.0, 0.0],
         "heldout_coverage": num(c.heldout_coverage),
+        "leave_one_log_out": lolo.as_ref().map_or(serde_json::Value::Null, |l| json!({
+            "point_coverage": num(l.point_coverage),
+            "step_coverage": num(l.step_coverage),
+            "points": l.points,
+            "steps": l.steps,
+            "per_log": l.per_log.iter().map(|(n, sc)| json!({
+                "log": n,
+                "point_coverage": num(sc.point_coverage),
+                "step_coverage": num(sc.step_coverage),
+                "worst_step_ratio": num(sc.worst_step_ratio),
+                "mean_bound_radps": num(sc.mean_bound_radps),
+            })).collect::<Vec<_>>(),
+            "skipped": l.skipped,
+        })),
         "speed_error_vs_v": [num(sv[0]), num(sv[1]), num(sv[2])],
         "speed_error_vs_w": [0.0, 0.0, 0.0],
         "speed_heldout_coverage": num(c.speed_heldout_coverage),
@@ -540,6 +633,21 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
         "rollguard calibrate: {} rows, {} steps, {:.3} s",
         row_count, c.step_count, elapsed_s
     );
+    if let Some(l) = &lolo {
+        println!(
+            "  LEAVE-ONE-LOG-OUT (each log scored by the fit on the others; what the next log will see):\n    point coverage {:.4}, step coverage {:.4} over {} points in {} steps",
+            l.point_coverage, l.step_coverage, l.points, l.steps
+        );
+        for (n, sc) in &l.per_log {
+            println!(
+                "    {n}: point {:.4}, step {:.4}, worst step {:.2}x its bound, mean bound {:.3} rad/s",
+                sc.point_coverage, sc.step_coverage, sc.worst_step_ratio, sc.mean_bound_radps
+            );
+        }
+        for why in &l.skipped {
+            println!("    not scored: {why}");
+        }
+    }
     for n in &excluded {
         println!(
             "  NOTE: {n}: its ground truth does not see the robot turn ({}; wheels off the ground?):\n        kept out of the beta, multiplier and envelope fits; no powertrain fit exists yet that it could feed, so it is unused",

@@ -181,6 +181,49 @@ fn a_wheels_off_ground_log_is_kept_out_of_the_fit_in_either_order() {
 }
 
 #[test]
+fn a_joint_fit_headlines_its_leave_one_log_out_coverage() {
+    // Issue 11, item 2: the within-log held-out coverage (1.000 here)
+    // overstates what the next day's terrain sees; each log scored by the
+    // fit on the other is the honest figure (2026-12-16: wet grass 1.000 /
+    // 1.000, deflated tile 0.998 / 0.945 of points / steps, worst tile step
+    // 1.30x its bound, which is why husky-a200-ros2 ships the fit x 1.31).
+    let (Some(wet), Some(tile)) = (husky_log("wetgrass.csv"), husky_log("deflated-tile.csv"))
+    else {
+        return;
+    };
+    let (code, out, err) = rollguard(&[
+        "calibrate",
+        "--platform",
+        "husky-a200-ros2",
+        "--json",
+        "--wheel-radius-m",
+        "0.15875",
+        "--log-track-m",
+        "0.53846",
+        &wet,
+        "--wheel-radius-m",
+        "0.161827",
+        "--log-track-m",
+        "0.480865",
+        &tile,
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let j = json(&out);
+    let l = &j["leave_one_log_out"];
+    close(&l["point_coverage"], 0.9983, 0.0005);
+    close(&l["step_coverage"], 0.9551, 0.0005);
+    assert_eq!(l["steps"], j["steps"]);
+    assert_eq!(l["per_log"][0]["log"], *wet);
+    close(&l["per_log"][0]["step_coverage"], 1.0, 0.0);
+    close(&l["per_log"][1]["worst_step_ratio"], 1.30, 0.01);
+    // It is below the within-log figure a single-log fit reports.
+    assert!(l["step_coverage"].as_f64().unwrap() < j["heldout_coverage"].as_f64().unwrap());
+    // One log: nothing to leave out.
+    let (_, out, _) = rollguard(&["calibrate", &wet, "--json"]);
+    assert!(json(&out)["leave_one_log_out"].is_null());
+}
+
+#[test]
 fn check_rejects_bad_input_with_exit_2_and_says_why() {
     let dir = std::env::temp_dir().join(format!("rollguard-checkbad-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
