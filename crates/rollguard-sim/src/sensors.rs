@@ -70,7 +70,9 @@ impl SensorSample {
     }
 }
 
-/// The sensor suite of one trial.
+/// The sensor suite of one trial (`Clone` copies the noise stream too, so
+/// a copy draws the same noise as the original would).
+#[derive(Clone, Debug)]
 pub struct Sensors {
     settings: SensorSettings,
     rng: Rng,

@@ -105,6 +105,7 @@ pub struct Truth {
     pub wheels_in_contact: usize,
 }
 
+#[derive(Clone, Copy)]
 struct Wheel {
     collider: ColliderHandle,
     body: RigidBodyHandle,
@@ -120,6 +121,42 @@ pub struct World {
     wheels: Vec<Wheel>,
     settings: PhysicsSettings,
     time_s: f64,
+}
+
+impl Clone for World {
+    /// The whole simulated state: bodies, colliders, joints (with their
+    /// motor targets and warm-start impulses), the narrow phase's contact
+    /// manifolds, the broad phase, islands and the CCD solver, copied;
+    /// rapier's two pipelines hold only per-step workspace (its own docs:
+    /// "not part of a snapshot") and are not `Clone`, so the copy gets fresh
+    /// ones. `a_cloned_world_steps_bit_identically_to_the_original`
+    /// (tests/physics.rs) checks that the copy then steps exactly as the
+    /// original does.
+    fn clone(&self) -> Self {
+        let w = &self.world;
+        Self {
+            world: PhysicsWorld {
+                gravity: w.gravity,
+                integration_parameters: w.integration_parameters,
+                physics_pipeline: rapier3d::pipeline::PhysicsPipeline::new(),
+                collision_pipeline: rapier3d::pipeline::CollisionPipeline::new(),
+                islands: w.islands.clone(),
+                broad_phase: w.broad_phase.clone(),
+                narrow_phase: w.narrow_phase.clone(),
+                bodies: w.bodies.clone(),
+                colliders: w.colliders.clone(),
+                impulse_joints: w.impulse_joints.clone(),
+                multibody_joints: w.multibody_joints.clone(),
+                soft_bodies: w.soft_bodies.clone(),
+                ccd_solver: w.ccd_solver.clone(),
+            },
+            chassis: self.chassis,
+            ground: self.ground,
+            wheels: self.wheels.clone(),
+            settings: self.settings,
+            time_s: self.time_s,
+        }
+    }
 }
 
 fn v3(x: f64, y: f64, z: f64) -> Vector {

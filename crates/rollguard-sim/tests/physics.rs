@@ -165,3 +165,48 @@ fn the_simulated_ride_matches_the_real_husky_at_real_grips_and_not_at_mu_3() {
     );
     assert!(judder.fz.band() > 5.0 && judder.fy.sd > 3.5, "{judder:?}");
 }
+
+#[test]
+fn a_cloned_world_steps_bit_identically_to_the_original() {
+    // A Husky skid-turning on 40° at μ = 3 (contacts making and breaking,
+    // the paper campaign's judder): clone it mid-turn, then step both with
+    // the same changing wheel targets; every state must match to the bit.
+    let mut world = World::new(&presets::husky(), settings(40.0, 3.0), 0.7);
+    let targets = |k: usize| {
+        let w = if (k / 700) % 2 == 0 { 1.0 } else { -0.6 };
+        (2.0 - 4.0 * w, 2.0 + 4.0 * w)
+    };
+    for k in 0..1500 {
+        let (l, r) = targets(k);
+        world.set_wheel_targets(l, r);
+        world.step();
+    }
+    let mut copy = world.clone();
+    let bits = |t: &rollguard_sim::vehicle::Truth| {
+        let mut v: Vec<u64> = t.position_m.iter().map(|x| x.to_bits()).collect();
+        v.extend(t.orientation.iter().map(|x| x.to_bits()));
+        v.extend(t.linvel_mps.iter().map(|x| x.to_bits()));
+        v.extend(t.angvel_radps.iter().map(|x| x.to_bits()));
+        v.push(t.wheels_in_contact as u64);
+        v
+    };
+    let mut moved = 0.0f64;
+    for k in 1500..4500 {
+        let (l, r) = targets(k);
+        world.set_wheel_targets(l, r);
+        copy.set_wheel_targets(l, r);
+        world.step();
+        copy.step();
+        let (a, b) = (world.truth(), copy.truth());
+        assert_eq!(bits(&a), bits(&b), "step {k}: {a:?} vs {b:?}");
+        assert_eq!(
+            world.wheel_spin_radps(),
+            copy.wheel_spin_radps(),
+            "step {k}"
+        );
+        assert_eq!(world.time_s().to_bits(), copy.time_s().to_bits());
+        moved = moved.max(a.position_m[0].hypot(a.position_m[1]));
+    }
+    // It did move (a test of two parked worlds would prove nothing).
+    assert!(moved > 0.5, "moved only {moved} m");
+}
