@@ -55,6 +55,9 @@ pub fn spec_for(
         tick_s: scenario.tick_s,
         noise_seed: trial.noise_seed,
         record_trace,
+        counterfactual: scenario
+            .score_interventions
+            .then_some(scenario.counterfactual),
     }
 }
 
@@ -142,6 +145,72 @@ pub struct ModeSummary {
     /// Progress relative to `off` on the trials where `off` did not roll:
     /// mean of distance / distance(off). None for `off` itself.
     pub relative_progress: Option<f64>,
+    /// Waypoints reached relative to `off` on the trials where `off` did
+    /// not roll and reached one: their sum over the sum of `off`'s. None for
+    /// `off` itself or without such trials.
+    pub relative_waypoints: Option<f64>,
+    /// Ticks whose command was changed, summed.
+    pub intervening_ticks: u64,
+    /// Intervention onsets (first ticks of intervening stretches), summed.
+    pub intervention_onsets: usize,
+    /// How the counterfactuals scored them (None unless scored).
+    pub scores: Option<OnsetScores>,
+    /// Onsets whose stretch brought the chassis to a stop.
+    pub onsets_stopped: usize,
+    /// Mean time from onset to stop over those, s.
+    pub mean_time_to_stop_s: Option<f64>,
+    /// Largest time from onset to stop, s.
+    pub max_time_to_stop_s: Option<f64>,
+}
+
+/// The counterfactual scores of one mode's onsets.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OnsetScores {
+    /// Onsets scored.
+    pub scored: usize,
+    /// Of those, needed: the unmonitored branch rolled.
+    pub needed: usize,
+    /// Close: it did not roll but reached the close tilt.
+    pub close: usize,
+    /// Needless onsets (scored − needed) per minute of the mode's simulated
+    /// driving (program time, all its runs).
+    pub needless_per_min: f64,
+}
+
+impl OnsetScores {
+    /// needed / scored (None for no onsets).
+    pub fn needed_fraction(&self) -> Option<f64> {
+        (self.scored > 0).then(|| self.needed as f64 / self.scored as f64)
+    }
+
+    /// close / scored (None for no onsets).
+    pub fn close_fraction(&self) -> Option<f64> {
+        (self.scored > 0).then(|| self.close as f64 / self.scored as f64)
+    }
+}
+
+/// What a monitored run kept of the unmonitored run of the same trial.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ProgressKept {
+    /// distance / distance(off) (None when off moved under 0.1 m).
+    pub distance: Option<f64>,
+    /// waypoints reached / reached(off) (None when off reached none).
+    pub waypoints: Option<f64>,
+    /// Time to reach the first k waypoints, k = the fewer either run
+    /// reached, this run and off, s (None for k = 0).
+    pub waypoint_time_s: Option<(f64, f64)>,
+}
+
+/// `run` against `off`, the unmonitored run of the same trial.
+pub fn progress_kept(run: &TrialResult, off: &TrialResult) -> ProgressKept {
+    let k = run.waypoint_times_s.len().min(off.waypoint_times_s.len());
+    ProgressKept {
+        distance: (off.distance_m > 0.1).then(|| run.distance_m / off.distance_m),
+        waypoints: (off.waypoints.0 > 0).then(|| run.waypoints.0 as f64 / off.waypoints.0 as f64),
+        waypoint_time_s: k
+            .checked_sub(1)
+            .and_then(|i| Some((*run.waypoint_times_s.get(i)?, *off.waypoint_times_s.get(i)?))),
+    }
 }
 
 /// Sums a campaign per mode.
@@ -164,7 +233,42 @@ pub fn summarize(result: &CampaignResult, modes: &[MonitorChoice]) -> Vec<ModeSu
                     (!o.rolled && o.distance_m > 0.1).then(|| r.result.distance_m / o.distance_m)
                 })
                 .collect();
+            let onsets: Vec<&crate::trial::Onset> =
+                rs.iter().flat_map(|r| r.result.onsets.iter()).collect();
+            let scored: Vec<&crate::trial::Counterfactual> = onsets
+                .iter()
+                .filter_map(|o| o.counterfactual.as_ref())
+                .collect();
+            let sim_time_s: f64 = rs.iter().map(|r| r.result.sim_time_s).sum();
+            let scores = (!scored.is_empty()).then(|| {
+                let needed = scored.iter().filter(|c| c.rolled).count();
+                OnsetScores {
+                    scored: scored.len(),
+                    needed,
+                    close: scored.iter().filter(|c| c.close).count(),
+                    needless_per_min: (scored.len() - needed) as f64
+                        / (sim_time_s / 60.0).max(1e-9),
+                }
+            });
+            let stops: Vec<f64> = onsets.iter().filter_map(|o| o.stop_s).collect();
+            let (wp, wp_off) = rs
+                .iter()
+                .filter_map(|r| {
+                    let o = off.get(&r.trial)?;
+                    (!o.rolled && o.waypoints.0 > 0)
+                        .then_some((r.result.waypoints.0, o.waypoints.0))
+                })
+                .fold((0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
             ModeSummary {
+                relative_waypoints: (mode != MonitorChoice::Off && wp_off > 0)
+                    .then(|| wp as f64 / wp_off as f64),
+                intervening_ticks: rs.iter().map(|r| r.result.intervening_ticks).sum(),
+                intervention_onsets: onsets.len(),
+                scores,
+                onsets_stopped: stops.len(),
+                mean_time_to_stop_s: (!stops.is_empty())
+                    .then(|| stops.iter().sum::<f64>() / stops.len() as f64),
+                max_time_to_stop_s: stops.iter().copied().reduce(f64::max),
                 mode,
                 runs: rs.len(),
                 rollovers: rs.iter().filter(|r| r.result.rolled).count(),
@@ -188,7 +292,7 @@ pub fn summarize(result: &CampaignResult, modes: &[MonitorChoice]) -> Vec<ModeSu
                     .sum::<f64>()
                     / n,
                 liftoff_s: rs.iter().map(|r| r.result.liftoff_s).sum(),
-                sim_time_s: rs.iter().map(|r| r.result.sim_time_s).sum(),
+                sim_time_s,
                 cpu_s: rs.iter().map(|r| r.result.wall_s).sum(),
                 waypoints: rs.iter().fold((0, 0), |a, r| {
                     (a.0 + r.result.waypoints.0, a.1 + r.result.waypoints.1)
@@ -234,9 +338,29 @@ pub fn upper_bound_95(k: usize, n: usize) -> f64 {
     hi
 }
 
+/// The one-sided 95 % Clopper–Pearson lower bound of a rate with `k`
+/// events in `n` trials: 1 − [`upper_bound_95`] of the `n − k` non-events
+/// (0 for k = 0 or n = 0).
+pub fn lower_bound_95(k: usize, n: usize) -> f64 {
+    if n == 0 || k == 0 {
+        return 0.0;
+    }
+    1.0 - upper_bound_95(n - k.min(n), n)
+}
+
 #[cfg(test)]
 mod tests {
-    use super::upper_bound_95;
+    use super::{lower_bound_95, upper_bound_95};
+
+    #[test]
+    fn lower_bounds_mirror_the_upper_ones() {
+        // 75 of 80: 1 − beta.ppf(0.95, 6, 75) = 0.873074.
+        assert!((lower_bound_95(75, 80) - 0.873_074).abs() < 1e-5);
+        // 80 of 80: 0.05^(1/80) = 0.963238.
+        assert!((lower_bound_95(80, 80) - 0.963_238).abs() < 1e-5);
+        assert_eq!(lower_bound_95(0, 80), 0.0);
+        assert_eq!(lower_bound_95(3, 0), 0.0);
+    }
 
     #[test]
     fn upper_bounds_match_the_exact_binomial_values() {

@@ -9,11 +9,15 @@ use std::path::Path;
 
 use serde_json::{json, Value};
 
-use crate::campaign::{CampaignResult, ModeSummary};
+use crate::campaign::{lower_bound_95, progress_kept, upper_bound_95, CampaignResult, ModeSummary};
 use crate::scenario::Scenario;
 use crate::trial::{MonitorChoice, TrialResult};
 use crate::vehicle::RollDirection;
 use rollguard_plot::{Axes, Svg, PALETTE};
+
+fn opt(x: Option<f64>) -> Value {
+    x.map_or(Value::Null, num)
+}
 
 fn num(x: f64) -> Value {
     if x.is_finite() {
@@ -99,6 +103,22 @@ pub fn summary_json(
                     "waypoints_reached": m.waypoints.0,
                     "waypoints_total": m.waypoints.1,
                     "progress_vs_off": m.relative_progress.map(num).unwrap_or(Value::Null),
+                    "waypoints_vs_off": m.relative_waypoints.map(num).unwrap_or(Value::Null),
+                    "intervening_ticks": m.intervening_ticks,
+                    "intervention_onsets": m.intervention_onsets,
+                    "onsets_stopped": m.onsets_stopped,
+                    "mean_time_to_stop_s": m.mean_time_to_stop_s.map(num).unwrap_or(Value::Null),
+                    "max_time_to_stop_s": m.max_time_to_stop_s.map(num).unwrap_or(Value::Null),
+                    "onsets_scored": m.scores.map(|c| json!(c.scored)).unwrap_or(Value::Null),
+                    "onsets_needed": m.scores.map(|c| json!(c.needed)).unwrap_or(Value::Null),
+                    "onsets_close": m.scores.map(|c| json!(c.close)).unwrap_or(Value::Null),
+                    "needed_fraction": opt(m.scores.and_then(|c| c.needed_fraction())),
+                    "needed_fraction_lower_95": opt(m.scores.map(|c| lower_bound_95(c.needed, c.scored))),
+                    "needed_fraction_upper_95": opt(m.scores.map(|c| upper_bound_95(c.needed, c.scored))),
+                    "close_fraction": opt(m.scores.and_then(|c| c.close_fraction())),
+                    "close_fraction_lower_95": opt(m.scores.map(|c| lower_bound_95(c.close, c.scored))),
+                    "close_fraction_upper_95": opt(m.scores.map(|c| upper_bound_95(c.close, c.scored))),
+                    "needless_onsets_per_min": opt(m.scores.map(|c| c.needless_per_min)),
                 }),
             )
         })
@@ -130,13 +150,23 @@ pub fn summary_json(
             "rho_max": scenario.monitor.rho_max,
             "tick_s": scenario.tick_s,
             "rollover_tilt_deg": scenario.rollover_tilt_rad.to_degrees(),
+            "counterfactual": scenario.score_interventions,
+            "counterfactual_horizon_s": scenario.counterfactual.horizon_s,
+            "close_tip_fraction": scenario.counterfactual.close_tip_fraction,
         },
     })
 }
 
 /// One CSV row per run.
 pub fn runs_csv(scenario: &Scenario, result: &CampaignResult) -> String {
-    let mut s = String::from("mode,trial,platform,program,cmd_v_mps,cmd_w_radps,slope_deg,friction,start_heading_deg,rolled,roll_time_s,roll_direction,max_tilt_deg,liftoff_s,distance_m,sim_time_s,safeable_s,critical_s,unsafe_s,unknown_s,intervention_fraction,waypoints_reached,waypoints_total,wall_s\n");
+    let mut s = String::from("mode,trial,platform,program,cmd_v_mps,cmd_w_radps,slope_deg,friction,start_heading_deg,rolled,roll_time_s,roll_direction,max_tilt_deg,liftoff_s,distance_m,sim_time_s,safeable_s,critical_s,unsafe_s,unknown_s,intervention_fraction,waypoints_reached,waypoints_total,wall_s,intervening_ticks,onsets,onsets_needed,onsets_close,distance_kept,waypoints_kept,waypoint_time_s,waypoint_time_off_s\n");
+    let off: std::collections::HashMap<usize, &TrialResult> = result
+        .runs
+        .iter()
+        .filter(|r| r.mode == MonitorChoice::Off)
+        .map(|r| (r.trial, &r.result))
+        .collect();
+    let opt = |x: Option<f64>, digits: usize| x.map_or(String::new(), |v| format!("{v:.digits$}"));
     for r in &result.runs {
         let Some(t) = scenario.trial_by_index(r.trial) else {
             continue;
@@ -170,6 +200,37 @@ pub fn runs_csv(scenario: &Scenario, result: &CampaignResult) -> String {
             x.waypoints.0,
             x.waypoints.1,
             x.wall_s
+        );
+        // Scores are empty unless the onsets were scored; progress kept is
+        // empty for `off` itself and where the campaign did not run `off`.
+        let scored = scenario.score_interventions && r.mode != MonitorChoice::Off;
+        let count = |f: fn(&crate::trial::Counterfactual) -> bool| {
+            if scored {
+                x.onsets
+                    .iter()
+                    .filter(|o| o.counterfactual.as_ref().is_some_and(f))
+                    .count()
+                    .to_string()
+            } else {
+                String::new()
+            }
+        };
+        let kept = off
+            .get(&r.trial)
+            .filter(|_| r.mode != MonitorChoice::Off)
+            .map(|o| progress_kept(x, o));
+        let _ = s.pop();
+        let _ = writeln!(
+            s,
+            ",{},{},{},{},{},{},{},{}",
+            x.intervening_ticks,
+            x.onsets.len(),
+            count(|c| c.rolled),
+            count(|c| c.close),
+            opt(kept.and_then(|k| k.distance), 4),
+            opt(kept.and_then(|k| k.waypoints), 4),
+            opt(kept.and_then(|k| k.waypoint_time_s).map(|t| t.0), 2),
+            opt(kept.and_then(|k| k.waypoint_time_s).map(|t| t.1), 2),
         );
     }
     s

@@ -12,6 +12,7 @@ use serde::Deserialize;
 use crate::autonomy::{random_program, teleop_program, Program};
 use crate::rng::Rng;
 use crate::sensors::SensorSettings;
+use crate::trial::CounterfactualSettings;
 use crate::vehicle::PhysicsSettings;
 
 /// Why a scenario could not be used.
@@ -70,6 +71,20 @@ pub struct RawScenario {
     pub autonomy: RawAutonomy,
     #[serde(default)]
     pub monitor: RawMonitor,
+    #[serde(default)]
+    pub scoring: RawScoring,
+}
+
+/// `[scoring]`: how `rollguard campaign --counterfactual` scores each
+/// intervention onset (read always, used only with that option).
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+#[allow(missing_docs)]
+pub struct RawScoring {
+    /// s, in (0, 60]; default 3.
+    pub counterfactual_horizon_s: Option<f64>,
+    /// In (0, 1]; default 0.5.
+    pub close_tip_fraction: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -263,6 +278,11 @@ pub struct Scenario {
     pub settle_s: f64,
     /// Rollover tilt, rad.
     pub rollover_tilt_rad: f64,
+    /// How intervention onsets are scored (`[scoring]`).
+    pub counterfactual: CounterfactualSettings,
+    /// Whether a campaign scores them (`rollguard campaign
+    /// --counterfactual`; never from the file, off by default).
+    pub score_interventions: bool,
     /// The trials.
     pub trials: Vec<PlannedTrial>,
 }
@@ -336,6 +356,11 @@ pub const MAX_TRIALS: usize = 100_000;
 /// Longest trial, s of simulated time: one hour (about 90 s of wall time at
 /// the simulator's 40× real time per core).
 pub const MAX_TRIAL_DURATION_S: f64 = 3600.0;
+
+/// Longest counterfactual branch (`scoring.counterfactual_horizon_s`), s:
+/// a minute, twenty times the default, so that a campaign scoring every
+/// onset stays within a small multiple of its own cost.
+pub const MAX_COUNTERFACTUAL_HORIZON_S: f64 = 60.0;
 
 /// Most `[start_s, v, w]` entries of a steps program over all its trials
 /// (each trial holds its own copy, 24 bytes an entry): 1,000,000.
@@ -555,6 +580,31 @@ impl Scenario {
             "in [0, 1] s",
             actuation_latency_s,
         )?;
+        let sc = &raw.scoring;
+        let horizon_s = sc
+            .counterfactual_horizon_s
+            .unwrap_or(CounterfactualSettings::DEFAULT.horizon_s);
+        check(
+            path,
+            "scoring.counterfactual_horizon_s",
+            horizon_s > 0.0 && horizon_s <= MAX_COUNTERFACTUAL_HORIZON_S,
+            "in (0, 60] s",
+            horizon_s,
+        )?;
+        let close_tip_fraction = sc
+            .close_tip_fraction
+            .unwrap_or(CounterfactualSettings::DEFAULT.close_tip_fraction);
+        check(
+            path,
+            "scoring.close_tip_fraction",
+            close_tip_fraction > 0.0 && close_tip_fraction <= 1.0,
+            "in (0, 1]",
+            close_tip_fraction,
+        )?;
+        let counterfactual = CounterfactualSettings {
+            horizon_s,
+            close_tip_fraction,
+        };
         let tick_s = s.tick_s.unwrap_or(0.02);
         check(
             path,
@@ -974,6 +1024,8 @@ impl Scenario {
             tick_s,
             settle_s: ph.settle_s,
             rollover_tilt_rad: ph.rollover_tilt_deg.to_radians(),
+            counterfactual,
+            score_interventions: false,
             trials,
         })
     }

@@ -10,12 +10,15 @@ use std::collections::VecDeque;
 use std::time::Instant;
 
 use rollguard_core::baselines::Baseline;
-use rollguard_core::{Action, Class, MeasuredState, Mode, Monitor, Platform, Settings, Twist};
+use rollguard_core::rollover::static_tip_angle_rad;
+use rollguard_core::{
+    Action, Class, MeasuredState, Mode, Monitor, Platform, Settings, Side, Twist,
+};
 
 use crate::autonomy::{Autonomy, Program};
 use crate::controller::DiffDrive;
-use crate::sensors::{SensorSettings, Sensors};
-use crate::vehicle::{PhysicsSettings, RollDirection, World};
+use crate::sensors::{SensorSample, SensorSettings, Sensors};
+use crate::vehicle::{PhysicsSettings, RollDirection, Truth, World};
 
 /// Which monitor runs in the loop.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -114,6 +117,63 @@ pub struct TrialSpec {
     pub noise_seed: u64,
     /// Keep a per-tick trace (for plots and logs).
     pub record_trace: bool,
+    /// Score every intervention onset by its counterfactual (None: don't).
+    pub counterfactual: Option<CounterfactualSettings>,
+}
+
+/// How intervention onsets are scored (`rollguard campaign
+/// --counterfactual`): at each onset the whole simulated state is copied
+/// and the autonomy's own commands run unmonitored from there.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CounterfactualSettings {
+    /// How long the unmonitored branch runs, s (clipped to the trial's end,
+    /// as the unmonitored run of the trial is).
+    pub horizon_s: f64,
+    /// A branch that does not roll is *close* when its tilt from the slope
+    /// normal reaches this fraction of the platform's smallest static tip
+    /// angle on level ground ([`close_tilt_rad`]).
+    pub close_tip_fraction: f64,
+}
+
+impl CounterfactualSettings {
+    /// 3 s (issue 12; at the paper's commands a rollover develops within
+    /// about 1–2 s of the turn that starts it) and half the tip angle.
+    pub const DEFAULT: Self = Self {
+        horizon_s: 3.0,
+        close_tip_fraction: 0.5,
+    };
+}
+
+/// What an onset's unmonitored branch came to.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Counterfactual {
+    /// Simulated time of the branch, s (the horizon, less if it rolled or
+    /// the trial ended first).
+    pub simulated_s: f64,
+    /// The branch rolled over by the trial's criterion: the onset was
+    /// *needed*.
+    pub rolled: bool,
+    /// When, after the onset, s.
+    pub roll_after_s: Option<f64>,
+    /// Largest tilt from the slope normal in the branch, deg.
+    pub max_tilt_deg: f64,
+    /// It did not roll but reached the close tilt
+    /// ([`CounterfactualSettings::close_tip_fraction`]).
+    pub close: bool,
+}
+
+/// An intervention onset: the first tick of a stretch of ticks on which the
+/// monitor changed the command ([`rollguard_core::Decision::intervened`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Onset {
+    /// Program time of the onset tick, s.
+    pub t_s: f64,
+    /// Time from the onset until the chassis stopped ([`STOP_SPEED_MPS`],
+    /// [`STOP_TURN_RADPS`]) within the same stretch, s; None if the stretch
+    /// ended (or the trial did) before it stopped.
+    pub stop_s: Option<f64>,
+    /// The counterfactual branch, when scored.
+    pub counterfactual: Option<Counterfactual>,
 }
 
 /// One tick of a trace.
@@ -172,8 +232,16 @@ pub struct TrialResult {
     pub class_time_s: [f64; 4],
     /// Fraction of ticks whose command was changed.
     pub intervention_fraction: f64,
+    /// Monitor ticks run.
+    pub ticks: u64,
+    /// Of those, ticks whose command was changed.
+    pub intervening_ticks: u64,
+    /// Every intervention onset, in order.
+    pub onsets: Vec<Onset>,
     /// Waypoints reached / total (waypoint programs).
     pub waypoints: (usize, usize),
+    /// Program time at which each reached waypoint was reached, s.
+    pub waypoint_times_s: Vec<f64>,
     /// Physics steps run.
     pub physics_steps: u64,
     /// Wall time, s.
@@ -224,6 +292,126 @@ enum Guard {
     Baseline(Baseline),
 }
 
+/// What the tick loop carries from one tick to the next besides the
+/// monitor: the world, the platform's controller, the sensors (with their
+/// noise stream), the autonomy program's state and the actuation-latency
+/// queue. Cloned whole at an intervention onset to run the counterfactual.
+#[derive(Clone)]
+struct Plant {
+    world: World,
+    drive: DiffDrive,
+    sensors: Sensors,
+    autonomy: Autonomy,
+    pending: VecDeque<(f64, Twist)>,
+    applied: Twist,
+    physics_steps: u64,
+    steps_per_tick: u64,
+    actuation_latency_s: f64,
+    /// World time at which the program started, s.
+    t0_s: f64,
+}
+
+/// The first half of a tick: what the autonomy asks and the sensors read.
+struct Sensed {
+    now_s: f64,
+    truth: Truth,
+    command: Twist,
+    sample: Option<SensorSample>,
+}
+
+impl Plant {
+    fn sense(&mut self) -> Sensed {
+        let now_s = self.world.time_s();
+        self.sensors.sample(&self.world, &self.drive);
+        let truth = self.world.truth();
+        let command = self.autonomy.command(now_s - self.t0_s, &truth);
+        let sample = self.sensors.read(now_s);
+        Sensed {
+            now_s,
+            truth,
+            command,
+            sample,
+        }
+    }
+
+    /// The second half: queue `output` behind the actuation latency and run
+    /// the tick's physics steps, the controller stepping with each. Returns
+    /// the truth after them.
+    fn actuate(&mut self, now_s: f64, output: Twist) -> Truth {
+        self.pending
+            .push_back((now_s + self.actuation_latency_s, output));
+        for _ in 0..self.steps_per_tick {
+            while self
+                .pending
+                .front()
+                .is_some_and(|(at, _)| *at <= self.world.time_s() + 1e-9)
+            {
+                if let Some((_, c)) = self.pending.pop_front() {
+                    self.applied = c;
+                }
+            }
+            let (l, r) = self.drive.step(self.applied);
+            self.world.set_wheel_targets(l, r);
+            self.world.step();
+            self.physics_steps += 1;
+        }
+        self.world.truth()
+    }
+}
+
+/// The counterfactual branch of an onset: from a copy of `plant` at the
+/// onset tick (sensed, not yet actuated), the autonomy's own `command`
+/// goes to the platform unmonitored, and so does every later command,
+/// for at most `ticks` ticks or until the trial's rollover criterion.
+fn counterfactual(
+    plant: &Plant,
+    now_s: f64,
+    command: Twist,
+    ticks: u64,
+    rollover_tilt_rad: f64,
+    close_tilt_rad: f64,
+) -> Counterfactual {
+    let mut p = plant.clone();
+    let (mut at_s, mut cmd) = (now_s, command);
+    let mut max_tilt_rad = 0.0f64;
+    for k in 0..ticks {
+        if k > 0 {
+            let s = p.sense();
+            at_s = s.now_s;
+            cmd = s.command;
+        }
+        let after = p.actuate(at_s, cmd);
+        max_tilt_rad = max_tilt_rad.max(after.tilt_rad);
+        if after.tilt_rad > rollover_tilt_rad {
+            return Counterfactual {
+                simulated_s: p.world.time_s() - now_s,
+                rolled: true,
+                roll_after_s: Some(p.world.time_s() - now_s),
+                max_tilt_deg: max_tilt_rad.to_degrees(),
+                close: false,
+            };
+        }
+    }
+    Counterfactual {
+        simulated_s: p.world.time_s() - now_s,
+        rolled: false,
+        roll_after_s: None,
+        max_tilt_deg: max_tilt_rad.to_degrees(),
+        close: max_tilt_rad >= close_tilt_rad,
+    }
+}
+
+/// The tilt from the slope normal that makes a counterfactual branch that
+/// does not roll *close*: `close_tip_fraction` of the platform's smallest
+/// static tip angle on level ground (both sides and both ends), rad.
+pub fn close_tilt_rad(platform: &Platform, close_tip_fraction: f64) -> f64 {
+    let tip = [Side::Left, Side::Right, Side::Front, Side::Rear]
+        .into_iter()
+        .map(|side| static_tip_angle_rad(platform, side))
+        .fold(f64::INFINITY, f64::min);
+    close_tip_fraction * tip
+}
+
 /// Runs one trial.
 pub fn run_trial(spec: &TrialSpec) -> Result<TrialResult, TrialError> {
     let wall = Instant::now();
@@ -235,25 +423,31 @@ pub fn run_trial(spec: &TrialSpec) -> Result<TrialResult, TrialError> {
         (_, Some(s)) => Some(Guard::Rollguard(Monitor::new(spec.monitor_platform, s)?)),
     };
     let dt = spec.physics.dt_s;
-    let mut world = World::new(&spec.truth_platform, spec.physics, spec.start_yaw_rad);
-    let mut drive = DiffDrive::new(&spec.truth_platform, dt);
-    let mut sensors = Sensors::new(spec.sensors, spec.noise_seed);
-    let mut autonomy = Autonomy::new(spec.program.clone());
     let steps_per_tick = ((spec.tick_s / dt).round() as u64).max(1);
     let tick = steps_per_tick as f64 * dt;
-    let mut pending: VecDeque<(f64, Twist)> = VecDeque::new();
-    let mut applied = Twist::ZERO;
-    let mut physics_steps = 0u64;
+    let mut plant = Plant {
+        world: World::new(&spec.truth_platform, spec.physics, spec.start_yaw_rad),
+        drive: DiffDrive::new(&spec.truth_platform, dt),
+        sensors: Sensors::new(spec.sensors, spec.noise_seed),
+        autonomy: Autonomy::new(spec.program.clone()),
+        pending: VecDeque::new(),
+        applied: Twist::ZERO,
+        physics_steps: 0,
+        steps_per_tick,
+        actuation_latency_s: spec.actuation_latency_s,
+        t0_s: 0.0,
+    };
 
     // Settle on the slope with the wheels held.
     let settle_steps = (spec.settle_s / dt).round() as u64;
     for _ in 0..settle_steps {
-        drive.step(Twist::ZERO);
-        world.set_wheel_targets(0.0, 0.0);
-        world.step();
-        physics_steps += 1;
+        plant.drive.step(Twist::ZERO);
+        plant.world.set_wheel_targets(0.0, 0.0);
+        plant.world.step();
+        plant.physics_steps += 1;
     }
-    let t0 = world.time_s();
+    let t0 = plant.world.time_s();
+    plant.t0_s = t0;
     let mut result = TrialResult {
         rolled: false,
         roll_time_s: None,
@@ -264,25 +458,41 @@ pub fn run_trial(spec: &TrialSpec) -> Result<TrialResult, TrialError> {
         sim_time_s: 0.0,
         class_time_s: [0.0; 4],
         intervention_fraction: 0.0,
-        waypoints: (0, autonomy.waypoint_count()),
+        ticks: 0,
+        intervening_ticks: 0,
+        onsets: Vec::new(),
+        waypoints: (0, plant.autonomy.waypoint_count()),
+        waypoint_times_s: Vec::new(),
         physics_steps: 0,
         wall_s: 0.0,
         trace: Vec::new(),
     };
     let n_ticks = (spec.duration_s / tick).ceil() as u64;
-    let mut interventions = 0u64;
-    let mut ticks = 0u64;
+    let scoring = spec.counterfactual.map(|c| {
+        (
+            (c.horizon_s / tick).ceil() as u64,
+            close_tilt_rad(&spec.truth_platform, c.close_tip_fraction),
+        )
+    });
     let mut last_xy = {
-        let p = world.truth().position_m;
+        let p = plant.world.truth().position_m;
         [p[0], p[1]]
     };
-    for _ in 0..n_ticks {
-        let now = world.time_s();
+    // Whether the previous tick intervened, and whether the stretch it
+    // belongs to has come to a stop yet.
+    let (mut was_intervening, mut stopped) = (false, false);
+    for tick_index in 0..n_ticks {
+        let reached_before = plant.autonomy.waypoints_reached();
+        let Sensed {
+            now_s: now,
+            truth,
+            command,
+            sample,
+        } = plant.sense();
         let t = now - t0;
-        sensors.sample(&world, &drive);
-        let truth = world.truth();
-        let command = autonomy.command(t, &truth);
-        let sample = sensors.read(now);
+        if plant.autonomy.waypoints_reached() > reached_before {
+            result.waypoint_times_s.push(t);
+        }
         let decision = monitor.as_mut().map(|guard| {
             if let (Guard::Rollguard(m), Some(s)) = (&mut *guard, sample) {
                 // A rejected sample makes the monitor fail safe by itself.
@@ -309,13 +519,33 @@ pub fn run_trial(spec: &TrialSpec) -> Result<TrialResult, TrialError> {
             }
         });
         let output = decision.map_or(command, |d| d.output);
-        if decision.is_some_and(|d| d.intervened()) {
-            interventions += 1;
+        let intervening = decision.is_some_and(|d| d.intervened());
+        if intervening {
+            result.intervening_ticks += 1;
+            if !was_intervening {
+                // An onset: score it before this tick's output is applied.
+                let cf = scoring.map(|(horizon_ticks, close_rad)| {
+                    counterfactual(
+                        &plant,
+                        now,
+                        command,
+                        horizon_ticks.min(n_ticks - tick_index),
+                        spec.rollover_tilt_rad,
+                        close_rad,
+                    )
+                });
+                result.onsets.push(Onset {
+                    t_s: t,
+                    stop_s: None,
+                    counterfactual: cf,
+                });
+                stopped = false;
+            }
         }
+        was_intervening = intervening;
         if let Some(d) = decision {
             result.class_time_s[class_index(d.class)] += tick;
         }
-        pending.push_back((now + spec.actuation_latency_s, output));
         if spec.record_trace {
             result.trace.push(TracePoint {
                 t_s: t,
@@ -335,44 +565,53 @@ pub fn run_trial(spec: &TrialSpec) -> Result<TrialResult, TrialError> {
                 decision,
             });
         }
-        ticks += 1;
-        for _ in 0..steps_per_tick {
-            while pending
-                .front()
-                .is_some_and(|(at, _)| *at <= world.time_s() + 1e-9)
-            {
-                if let Some((_, c)) = pending.pop_front() {
-                    applied = c;
-                }
+        result.ticks += 1;
+        let after = plant.actuate(now, output);
+        if intervening && !stopped && is_stopped(&after) {
+            stopped = true;
+            if let Some(o) = result.onsets.last_mut() {
+                o.stop_s = Some(plant.world.time_s() - t0 - o.t_s);
             }
-            let (l, r) = drive.step(applied);
-            world.set_wheel_targets(l, r);
-            world.step();
-            physics_steps += 1;
         }
-        let after = world.truth();
         let xy = [after.position_m[0], after.position_m[1]];
         result.distance_m += (xy[0] - last_xy[0]).hypot(xy[1] - last_xy[1]);
         last_xy = xy;
         result.max_tilt_deg = result.max_tilt_deg.max(after.tilt_rad.to_degrees());
-        if after.wheels_in_contact < world.wheel_count() {
+        if after.wheels_in_contact < plant.world.wheel_count() {
             result.liftoff_s += tick;
         }
         if after.tilt_rad > spec.rollover_tilt_rad {
             result.rolled = true;
-            result.roll_time_s = Some(world.time_s() - t0);
+            result.roll_time_s = Some(plant.world.time_s() - t0);
             result.roll_direction = Some(after.lean);
             break;
         }
     }
-    result.sim_time_s = world.time_s() - t0;
-    result.intervention_fraction = if ticks > 0 {
-        interventions as f64 / ticks as f64
+    result.sim_time_s = plant.world.time_s() - t0;
+    result.intervention_fraction = if result.ticks > 0 {
+        result.intervening_ticks as f64 / result.ticks as f64
     } else {
         0.0
     };
-    result.waypoints = (autonomy.waypoints_reached(), autonomy.waypoint_count());
-    result.physics_steps = physics_steps;
+    result.waypoints = (
+        plant.autonomy.waypoints_reached(),
+        plant.autonomy.waypoint_count(),
+    );
+    result.physics_steps = plant.physics_steps;
     result.wall_s = wall.elapsed().as_secs_f64();
     Ok(result)
+}
+
+/// Below this planar speed (and [`STOP_TURN_RADPS`]) the chassis counts as
+/// stopped for the time from an onset to a stop, m/s: 5 % of the Husky's
+/// and the Jackal's 1.0 / 2.0 m/s top speeds, above the creep of a held
+/// vehicle on the campaigns' slopes.
+pub const STOP_SPEED_MPS: f64 = 0.05;
+/// Below this yaw rate (and [`STOP_SPEED_MPS`]) the chassis counts as
+/// stopped, rad/s (a spin in place is not a stop).
+pub const STOP_TURN_RADPS: f64 = 0.1;
+
+fn is_stopped(t: &Truth) -> bool {
+    t.linvel_mps[0].hypot(t.linvel_mps[1]) < STOP_SPEED_MPS
+        && t.angvel_radps[2].abs() < STOP_TURN_RADPS
 }

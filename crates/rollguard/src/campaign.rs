@@ -8,7 +8,7 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use rollguard_sim::campaign::{run_campaign, spec_for, summarize};
 use rollguard_sim::report;
-use rollguard_sim::scenario::Scenario;
+use rollguard_sim::scenario::{Scenario, MAX_COUNTERFACTUAL_HORIZON_S};
 use rollguard_sim::trial::{run_trial, MonitorChoice};
 use serde_json::json;
 
@@ -28,6 +28,7 @@ rollguard campaign — run a scenario's trials in every monitor mode
 USAGE:
     rollguard campaign [--scenario FILE] [--monitor off,paper,brake,limit] [--trials N]
                        [--jobs N] [--out DIR] [--json]
+                       [--counterfactual] [--counterfactual-horizon-s S]
 
 OPTIONS:
     --scenario FILE   scenario file [default: scenarios/paper-40deg.toml, built in]
@@ -38,6 +39,14 @@ OPTIONS:
     --jobs N          worker threads [default: available cores]
     --out DIR         output folder [default: out/<scenario name>/]
     --json            print the JSON summary on stdout instead of the tables
+    --counterfactual  score every intervention onset: copy the simulated state there and run
+                      the autonomy's own commands unmonitored; needed if that rolls over,
+                      close if it tilts past [scoring] close_tip_fraction (default 0.5) of
+                      the platform's static tip angle [default: off; costs extra runs]
+    --counterfactual-horizon-s S
+                      how long each unmonitored branch runs, s, in (0, 60] [default: the
+                      scenario's [scoring] counterfactual_horizon_s, else 3]; implies
+                      --counterfactual
     -h, --help        print this help
 
 Writes summary.json, runs.csv, rollovers.svg (Figure 4), trajectory.svg
@@ -198,10 +207,23 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
         None,
         false,
     );
+    let (mut counterfactual, mut horizon_s) = (false, None);
     while let Some(opt) = args::next(&mut p)? {
         let name = args::long_name(&opt)?;
         match name.as_str() {
             "scenario" => scenario_path = Some(PathBuf::from(p.value()?)),
+            "counterfactual" => counterfactual = true,
+            "counterfactual-horizon-s" => {
+                let h = args::number(&mut p, "counterfactual-horizon-s")?;
+                if !(h > 0.0 && h <= MAX_COUNTERFACTUAL_HORIZON_S) {
+                    return Err(UsageError(format!(
+                        "--counterfactual-horizon-s: expected a number of seconds in (0, 60], found {h}"
+                    ))
+                    .into());
+                }
+                horizon_s = Some(h);
+                counterfactual = true;
+            }
             "monitor" => modes = parse_modes(&args::string(&mut p, "monitor")?)?,
             "trials" => trials = Some(positive_int(&mut p, "trials")?),
             "jobs" => jobs = Some(positive_int(&mut p, "jobs")?),
@@ -217,6 +239,10 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
     let mut scenario = load_scenario(&scenario_path)?;
     if let Some(n) = trials {
         scenario.limit_trials(n);
+    }
+    scenario.score_interventions = counterfactual;
+    if let Some(h) = horizon_s {
+        scenario.counterfactual.horizon_s = h;
     }
     let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let out = out.unwrap_or_else(|| PathBuf::from("out").join(&scenario.name));
@@ -342,6 +368,33 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
             m.relative_progress
                 .map_or("—".to_string(), |p| format!("{:.0}%", 100.0 * p))
         );
+    }
+    if scenario.score_interventions {
+        println!(
+            "\n  intervention onsets, each scored by {} s of the autonomy's own commands unmonitored",
+            scenario.counterfactual.horizon_s
+        );
+        println!("  mode            onsets  needed (95% bounds)      close  needless/min  to stop: mean   max");
+        let pct = |x: Option<f64>| x.map_or("—".to_string(), |p| format!("{:.1}%", 100.0 * p));
+        let secs = |x: Option<f64>| x.map_or("—".to_string(), |p| format!("{p:.2} s"));
+        for m in summaries.iter().filter(|m| m.mode != MonitorChoice::Off) {
+            let c = m.scores;
+            println!(
+                "  {:<14} {:>7} {:>7} {:>16} {:>7} {:>13} {:>14} {:>7}",
+                m.mode.as_str(),
+                m.intervention_onsets,
+                pct(c.and_then(|c| c.needed_fraction())),
+                c.map_or("—".to_string(), |c| format!(
+                    "({:.1}–{:.1}%)",
+                    100.0 * rollguard_sim::campaign::lower_bound_95(c.needed, c.scored),
+                    100.0 * rollguard_sim::campaign::upper_bound_95(c.needed, c.scored)
+                )),
+                pct(c.and_then(|c| c.close_fraction())),
+                c.map_or("—".to_string(), |c| format!("{:.2}", c.needless_per_min)),
+                secs(m.mean_time_to_stop_s),
+                secs(m.max_time_to_stop_s),
+            );
+        }
     }
     let t = &summary["timing"];
     println!(
