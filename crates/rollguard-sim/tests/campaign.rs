@@ -112,6 +112,31 @@ fn bad_scenario_values_name_the_key() {
     .unwrap_err()
     .to_string();
     assert!(e.contains("monitor.terrain_friction"), "{e}");
+    for (key, bad, shown) in [
+        ("counterfactual_horizon_s", "0.0", "found 0"),
+        ("counterfactual_horizon_s", "nan", "found NaN"),
+        ("counterfactual_horizon_s", "120.0", "found 120"),
+        ("close_tip_fraction", "1.5", "found 1.5"),
+    ] {
+        let e = Scenario::parse("bad", &format!("{PAPER}\n[scoring]\n{key} = {bad}\n"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains(&format!("scoring.{key}")) && e.contains(shown),
+            "{e}"
+        );
+    }
+    let s = Scenario::parse(
+        "ok",
+        &format!("{PAPER}\n[scoring]\ncounterfactual_horizon_s = 5.0\n"),
+    )
+    .unwrap();
+    assert_eq!(s.counterfactual.horizon_s, 5.0);
+    assert_eq!(s.counterfactual.close_tip_fraction, 0.5);
+    assert!(
+        !s.score_interventions,
+        "scoring is never switched on by the file"
+    );
 }
 
 /// Scored like nav2's bag tests: count rollovers per mode on the same

@@ -175,6 +175,14 @@ fn bad_arguments_and_bad_files_exit_2() {
     let (code, _, err) = rollguard(&["campaign", "--monitor", "gentle"]);
     assert_eq!(code, 2);
     assert!(err.contains("gentle"), "{err}");
+    for h in ["0", "61", "nan", "soon"] {
+        let (code, _, err) = rollguard(&["campaign", "--counterfactual-horizon-s", h]);
+        assert_eq!(code, 2, "{h}: {err}");
+        assert!(
+            err.contains("--counterfactual-horizon-s") && err.to_lowercase().contains(h),
+            "{err}"
+        );
+    }
     let (code, _, err) = rollguard(&["sim", "--trial", "100000"]);
     assert_eq!(code, 2);
     assert!(err.contains("out of range"), "{err}");
