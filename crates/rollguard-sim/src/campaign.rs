@@ -175,6 +175,9 @@ pub struct OnsetScores {
     /// Needless onsets (scored − needed) per minute of the mode's simulated
     /// driving (program time, all its runs).
     pub needless_per_min: f64,
+    /// Simulated time of the branches, summed, s (their cost: `cpu_s`
+    /// includes them, `sim_time_s` does not).
+    pub branch_sim_time_s: f64,
 }
 
 impl OnsetScores {
@@ -248,6 +251,7 @@ pub fn summarize(result: &CampaignResult, modes: &[MonitorChoice]) -> Vec<ModeSu
                     close: scored.iter().filter(|c| c.close).count(),
                     needless_per_min: (scored.len() - needed) as f64
                         / (sim_time_s / 60.0).max(1e-9),
+                    branch_sim_time_s: scored.iter().map(|c| c.simulated_s).sum(),
                 }
             });
             let stops: Vec<f64> = onsets.iter().filter_map(|o| o.stop_s).collect();

@@ -119,6 +119,7 @@ pub fn summary_json(
                     "close_fraction_lower_95": opt(m.scores.map(|c| lower_bound_95(c.close, c.scored))),
                     "close_fraction_upper_95": opt(m.scores.map(|c| upper_bound_95(c.close, c.scored))),
                     "needless_onsets_per_min": opt(m.scores.map(|c| c.needless_per_min)),
+                    "counterfactual_sim_time_s": opt(m.scores.map(|c| c.branch_sim_time_s)),
                 }),
             )
         })

@@ -180,6 +180,12 @@ fn summary_json_carries_the_scores_with_sane_values() {
     let (mean, max) = (f("mean_time_to_stop_s"), f("max_time_to_stop_s"));
     assert!(mean > 0.0 && mean <= max && max < 10.0, "{mean} {max}");
     assert!(m["progress_vs_off"].as_f64().is_some());
+    // Each 1-s branch runs at most 1 s (50 ticks of 20 ms).
+    let branches = f("counterfactual_sim_time_s");
+    assert!(
+        branches > 0.0 && branches <= onsets as f64 * 1.0 + 1e-6,
+        "{branches}"
+    );
 
     // runs.csv: the per-run columns, filled for the monitored runs.
     let csv = runs_csv(&s, &r);
