@@ -44,6 +44,7 @@
 
 pub mod baselines;
 pub mod decision;
+pub mod energy;
 pub mod error_bounds;
 pub mod kinematics;
 pub mod math;

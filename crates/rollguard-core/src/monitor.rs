@@ -123,6 +123,8 @@ pub struct Monitor<M: MotionModel = AnyModel> {
     phase1_samples: usize,
     /// Realised per commanded turn rate (controller track / β).
     turn_gain: f64,
+    /// The yaw-energy margin (`energy`), precomputed for the platform.
+    yaw_energy: crate::energy::YawEnergy,
     memory: Memory,
 }
 
@@ -161,6 +163,7 @@ impl<M: MotionModel> Monitor<M> {
             index: RolloverIndex::new(&platform, form),
             phase1_samples,
             turn_gain: crate::model::VelocityController::new(&platform, 1.0).turn_gain(),
+            yaw_energy: crate::energy::YawEnergy::new(&platform),
             memory: Memory {
                 last_scale: 1.0,
                 ..Memory::default()
@@ -530,6 +533,7 @@ impl<M: MotionModel> Monitor<M> {
             load_bias_mps2: (0.0, 0.0),
             brake_decel_max_mps2: l.accel_max_mps2,
             brake_decel_max_reversing_mps2: l.accel_max_mps2,
+            yaw_energy: self.yaw_energy,
         };
         // The measured-load observer: what the IMU says pushes toward a side
         // beyond the model's v·ω + g·sin α·sin δ at the measured state. A

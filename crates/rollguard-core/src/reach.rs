@@ -55,6 +55,8 @@ pub(crate) struct Scene {
     pub load_bias_mps2: (f64, f64),
     /// The end-safe speed ramps here (the controlled stop, shaped steps).
     pub ramps: Ramps,
+    /// The yaw-energy margin (`energy`; `YawEnergy::OFF` turns it off).
+    pub yaw_energy: crate::energy::YawEnergy,
 }
 
 impl Scene {
@@ -141,7 +143,23 @@ impl<'a> Tube<'a> {
             },
             self.scene.cos_slope,
         );
-        let (peak, side) = idx.peak();
+        let (mut peak, mut side) = idx.peak();
+        // The yaw-energy margin over the same segment: the terrain's tilt
+        // toward each line at the segment's worst heading.
+        let sin_alpha = g / G_MPS2;
+        let tilts = crate::energy::tilts_toward_lines_rad(
+            sin_alpha,
+            self.scene.cos_slope,
+            (s.lo, s.hi),
+            (c.lo, c.hi),
+        );
+        // It fails where the energy reaches the barrier: ρ_max·E_yaw/E_l
+        // against ρ_max (`energy` module docs: why the barrier itself).
+        let (ratio, energy_side) = self.scene.yaw_energy.index(w.lo, w.hi, tilts);
+        let energy = (self.scene.rho_max * ratio).min(f64::MAX);
+        if energy > peak {
+            (peak, side) = (energy, energy_side);
+        }
         if peak > self.result.peak {
             self.result.peak = peak;
             self.result.side = side;
@@ -262,6 +280,7 @@ mod tests {
             yaw_brake_decel_radps2: 3.0,
             rho_max: 0.8,
             load_bias_mps2: (0.0, 0.0),
+            yaw_energy: crate::energy::YawEnergy::OFF,
         }
     }
 

@@ -503,3 +503,57 @@ fn limit_mode_holds_a_full_stop_for_the_release_time_before_releasing() {
     assert_eq!((d.action, d.reason), (Action::Limit, Reason::ReleaseHold));
     assert!((d.limit_scale - 0.42).abs() < 1e-9, "{}", d.limit_scale);
 }
+
+/// The shipped jackal-top-box (platforms/jackal-top-box.toml): the stock
+/// Jackal with a 20 kg box, CG 0.1 m above the lid, ±15 % and (5, 3, 8) cm.
+fn top_box(mode: Mode) -> Monitor {
+    let p = presets::jackal()
+        .with_payloads(&[rollguard_core::Payload {
+            mass_kg: 20.0,
+            cg_m: [0.0, 0.0, 0.3475],
+            inertia_kgm2: [0.2, 0.25, 0.3],
+            mass_uncertainty_rel: 0.15,
+            cg_uncertainty_m: [0.05, 0.03, 0.08],
+        }])
+        .unwrap();
+    Monitor::new(
+        p,
+        Settings {
+            mode,
+            ..Settings::default()
+        },
+    )
+    .unwrap()
+}
+
+#[test]
+fn a_top_box_jackal_may_not_spin_in_place_past_its_yaw_energy_margin() {
+    // Issue 9, field trial 73 (12 per platform): on flat ground the teleop
+    // holds -3.8 rad/s. 1/2 I w^2 there exceeds the energy that lifts the
+    // worst-case CG over an axle (`energy` tests: index > 1). Ticking with
+    // the platform tracking each output exactly, limit mode scales the turn
+    // and brake mode brakes before it gets there, and never passes a turn
+    // whose yaw energy reaches the barrier: 1/2 I w^2 < 5.43 J with I =
+    // 0.984 kg m^2 about the centre, |w| < 3.32 rad/s (the tube's w, which
+    // the turn-rate error bound widens, so the realised w stays lower). The platform
+    // here turns at its turn gain (1.00965) times each output, reached at
+    // its 25 rad/s^2 limit (0.5 rad/s per 20-ms tick).
+    let gain = 1.5 * 0.37559 / 0.558;
+    for mode in [Mode::Limit, Mode::Brake] {
+        let mut m = top_box(mode);
+        let (mut w, mut intervened) = (0.0f64, false);
+        for k in 0..100 {
+            let t = 0.02 * f64::from(k);
+            let d = m.step(t, &state(0.0, 0.0, 0.0, w, t), Twist::new(0.0, -3.8));
+            intervened |= d.action != Action::Pass;
+            let target = gain * d.output.w_radps;
+            w = target.clamp(w - 0.5, w + 0.5);
+            assert!(w <= 0.0 && w > -3.32, "{mode:?} tick {k}: {w} {d:?}");
+        }
+        assert!(intervened, "{mode:?}");
+    }
+    // A slow spin passes.
+    let mut m = top_box(Mode::Brake);
+    let d = m.step(0.0, &state(0.0, 0.0, 0.0, -1.0, 0.0), Twist::new(0.0, -1.0));
+    assert_eq!(d.action, Action::Pass, "{d:?}");
+}
