@@ -376,3 +376,38 @@ fn the_baselines_run_in_the_loop_as_their_policies_say() {
         "its hard stops rock the chassis further"
     );
 }
+
+/// Issue 9's last monitored rollovers of the field campaign, both a Jackal
+/// with a 20 kg top box spinning in place: trial 209 of `field.toml`
+/// (12°, μ 1.14, a sweep at 3.3 rad/s; limit mode rolled it) and trial 73
+/// of the same file drawn 12 trials per platform (flat, μ 0.88, teleop at
+/// −3.8 rad/s; brake mode rolled it where the unmonitored run survived).
+/// The yaw-energy margin (`rollguard_core::energy`) holds the spin where its
+/// energy cannot lift the worst-case CG over an axle. Four 30-s trials,
+/// about 4 s each in release.
+#[test]
+fn the_monitor_does_not_let_a_spinning_top_box_jackal_roll() {
+    const FIELD: &str = include_str!("../../../scenarios/field.toml");
+    let full = Scenario::parse("field.toml", FIELD).unwrap();
+    let per_12 = FIELD.replace("trials = 30 ", "trials = 12 ");
+    assert_ne!(per_12, FIELD, "field.toml changed; update this test");
+    let twelve = Scenario::parse("field.toml", &per_12).unwrap();
+    for (s, index) in [(&full, 209), (&twelve, 73)] {
+        let t = s.trial_by_index(index).unwrap();
+        assert_eq!(
+            t.platform_name, "jackal-top-box",
+            "field.toml changed; update this test"
+        );
+        for mode in [MonitorChoice::Brake, MonitorChoice::Limit] {
+            let r = run_trial(&spec_for(s, t, mode, false)).unwrap();
+            println!(
+                "trial {index} {}: rolled {}, max tilt {:.1} deg, {:.1} m",
+                mode.as_str(),
+                r.rolled,
+                r.max_tilt_deg,
+                r.distance_m
+            );
+            assert!(!r.rolled, "trial {index} rolled in {} mode", mode.as_str());
+        }
+    }
+}
