@@ -59,6 +59,12 @@ pub(crate) struct Scene {
     pub yaw_energy: crate::energy::YawEnergy,
 }
 
+/// The largest yaw-energy ratio a tube reports (½·I·ω² / E_l): 100 times
+/// the barrier, far past any limit (ρ_max ≤ 1), where a turn meets a zero
+/// barrier (the tilt already at the worst tip angle), so that diagnostics
+/// show a finite index instead of 1.8e308.
+pub(crate) const ENERGY_RATIO_CAP: f64 = 100.0;
+
 impl Scene {
     /// The index of one exact state (t = 0).
     pub fn index_now(&self, v_mps: f64, w_radps: f64) -> (f64, Side) {
@@ -154,9 +160,11 @@ impl<'a> Tube<'a> {
             (c.lo, c.hi),
         );
         // It fails where the energy reaches the barrier: ρ_max·E_yaw/E_l
-        // against ρ_max (`energy` module docs: why the barrier itself).
+        // against ρ_max (`energy` module docs: why the barrier itself),
+        // capped at ENERGY_RATIO_CAP·ρ_max so that a turn against a zero
+        // barrier reads as a finite, failing index in diagnostics.
         let (ratio, energy_side) = self.scene.yaw_energy.index(w.lo, w.hi, tilts);
-        let energy = (self.scene.rho_max * ratio).min(f64::MAX);
+        let energy = self.scene.rho_max * ratio.min(ENERGY_RATIO_CAP);
         if energy > peak {
             (peak, side) = (energy, energy_side);
         }
