@@ -61,6 +61,16 @@ pub fn spec_for(
     }
 }
 
+/// The campaign's work items in their one order, (mode, position of the
+/// trial in `scenario.trials`), mode by mode: the order of `runs.csv` and
+/// the numbering shards are cut by ([`crate::shard`]).
+pub fn work_items(scenario: &Scenario, modes: &[MonitorChoice]) -> Vec<(MonitorChoice, usize)> {
+    modes
+        .iter()
+        .flat_map(|&m| (0..scenario.trials.len()).map(move |t| (m, t)))
+        .collect()
+}
+
 /// Runs the campaign on `jobs` threads; `progress(done, total)` is called
 /// after every run.
 pub fn run_campaign(
@@ -69,11 +79,18 @@ pub fn run_campaign(
     jobs: usize,
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<CampaignResult, TrialError> {
+    run_items(scenario, &work_items(scenario, modes), jobs, progress)
+}
+
+/// Runs the work items `work` (from [`work_items`], or a shard's subset of
+/// them) on `jobs` threads; the runs come back in the order of `work`.
+pub fn run_items(
+    scenario: &Scenario,
+    work: &[(MonitorChoice, usize)],
+    jobs: usize,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<CampaignResult, TrialError> {
     let wall = Instant::now();
-    let work: Vec<(MonitorChoice, usize)> = modes
-        .iter()
-        .flat_map(|&m| (0..scenario.trials.len()).map(move |t| (m, t)))
-        .collect();
     let total = work.len();
     let next = AtomicUsize::new(0);
     let done = AtomicUsize::new(0);
@@ -85,7 +102,10 @@ pub fn run_campaign(
             s.spawn(|| loop {
                 let i = next.fetch_add(1, Ordering::Relaxed);
                 let Some(&(mode, t)) = work.get(i) else { break };
-                let r = run_trial(&spec_for(scenario, &scenario.trials[t], mode, false));
+                let Some(planned) = scenario.trials.get(t) else {
+                    continue;
+                };
+                let r = run_trial(&spec_for(scenario, planned, mode, false));
                 if let Ok(mut slots) = slots.lock() {
                     slots[i] = Some(r);
                 }
@@ -96,9 +116,9 @@ pub fn run_campaign(
     let slots = slots.into_inner().unwrap_or_default();
     let mut runs = Vec::with_capacity(total);
     for (slot, &(mode, t)) in slots.into_iter().zip(work.iter()) {
-        if let Some(r) = slot {
+        if let (Some(r), Some(planned)) = (slot, scenario.trials.get(t)) {
             runs.push(Run {
-                trial: scenario.trials[t].index,
+                trial: planned.index,
                 mode,
                 result: r?,
             });

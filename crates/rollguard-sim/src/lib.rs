@@ -13,6 +13,7 @@ pub mod ride;
 pub mod rng;
 pub mod scenario;
 pub mod sensors;
+pub mod shard;
 pub mod simcheck;
 pub mod trial;
 pub mod vehicle;

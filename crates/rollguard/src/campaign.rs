@@ -6,9 +6,12 @@ use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
-use rollguard_sim::campaign::{run_campaign, spec_for, summarize};
+use rollguard_sim::campaign::{
+    run_campaign, run_items, spec_for, summarize, work_items, CampaignResult,
+};
 use rollguard_sim::report;
 use rollguard_sim::scenario::{Scenario, MAX_COUNTERFACTUAL_HORIZON_S};
+use rollguard_sim::shard::{self, Manifest, ShardSpec};
 use rollguard_sim::trial::{run_trial, MonitorChoice};
 use serde_json::json;
 
@@ -28,7 +31,8 @@ rollguard campaign — run a scenario's trials in every monitor mode
 USAGE:
     rollguard campaign [--scenario FILE] [--monitor off,paper,brake,limit] [--trials N]
                        [--jobs N] [--out DIR] [--json]
-                       [--counterfactual] [--counterfactual-horizon-s S]
+                       [--counterfactual] [--counterfactual-horizon-s S] [--shard K/N]
+    rollguard campaign merge PART_DIR... [--out DIR] [--json]
 
 OPTIONS:
     --scenario FILE   scenario file [default: scenarios/paper-40deg.toml, built in]
@@ -47,7 +51,17 @@ OPTIONS:
                       how long each unmonitored branch runs, s, in (0, 60] [default: the
                       scenario's [scoring] counterfactual_horizon_s, else 3]; implies
                       --counterfactual
+    --shard K/N       run only shard K of N (1 <= K <= N): the work items (mode, trial), in
+                      runs.csv order, whose index is K-1 modulo N; writes a partial
+                      (manifest.json, runs.jsonl, timing.json) into --out [default:
+                      out/<scenario name>/part-K-of-N/]; a finished shard in --out is
+                      skipped, an unfinished one rerun
     -h, --help        print this help
+
+`campaign merge` checks that the partials are every shard 1..N of one campaign
+(same scenario text, plan, modes, --trials, counterfactual settings, version
+and build as this binary) and writes what one process would have written into
+--out [default: out/<scenario name>/]; timing fields differ (README).
 
 Writes summary.json, runs.csv, rollovers.svg (Figure 4), trajectory.svg
 (Figure 5) and timeline.svg (index and tilt over time) into --out, all
@@ -159,6 +173,18 @@ OPTIONS:
     --json            one-line JSON instead of pretty JSON
 ";
 
+/// The scenario's source name (its path as given, or the built-in one's) and
+/// its text, read as [`Scenario::load`] reads it.
+fn scenario_text(path: &Option<PathBuf>) -> Result<(String, String)> {
+    Ok(match path {
+        Some(p) => (
+            p.display().to_string(),
+            rollguard_config::read_text(p, rollguard_config::MAX_TOML_BYTES, "TOML file")?,
+        ),
+        None => (DEFAULT_SCENARIO.0.into(), DEFAULT_SCENARIO.1.into()),
+    })
+}
+
 fn load_scenario(path: &Option<PathBuf>) -> Result<Scenario> {
     Ok(match path {
         Some(p) => Scenario::load(p).map_err(|e| UsageError(e.to_string()))?,
@@ -196,8 +222,27 @@ fn positive_int(p: &mut lexopt::Parser, name: &str) -> Result<usize> {
     }
 }
 
-/// Runs `rollguard campaign`.
+/// The build identity shards record and merge checks: the version, the git
+/// commit the binary was built from (if it was built in a checkout) and the
+/// profile.
+fn build_identity() -> String {
+    format!(
+        "rollguard {} ({}, {})",
+        env!("CARGO_PKG_VERSION"),
+        option_env!("ROLLGUARD_GIT_COMMIT").map_or("commit unknown".into(), |c| format!("git {c}")),
+        if cfg!(debug_assertions) {
+            "debug"
+        } else {
+            "release"
+        }
+    )
+}
+
+/// Runs `rollguard campaign` (and `rollguard campaign merge`).
 pub fn run(argv: Vec<OsString>) -> Result<()> {
+    if argv.first().and_then(|a| a.to_str()) == Some("merge") {
+        return run_merge(argv.into_iter().skip(1).collect());
+    }
     let mut p = lexopt::Parser::from_args(argv);
     let (mut scenario_path, mut modes, mut trials, mut jobs, mut out, mut as_json) = (
         None,
@@ -207,11 +252,15 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
         None,
         false,
     );
-    let (mut counterfactual, mut horizon_s) = (false, None);
+    let (mut counterfactual, mut horizon_s, mut shard_spec) = (false, None, None);
     while let Some(opt) = args::next(&mut p)? {
         let name = args::long_name(&opt)?;
         match name.as_str() {
             "scenario" => scenario_path = Some(PathBuf::from(p.value()?)),
+            "shard" => {
+                let s = args::string(&mut p, "shard")?;
+                shard_spec = Some(ShardSpec::parse(&s).map_err(|e| UsageError(e.to_string()))?);
+            }
             "counterfactual" => counterfactual = true,
             "counterfactual-horizon-s" => {
                 let h = args::number(&mut p, "counterfactual-horizon-s")?;
@@ -236,7 +285,8 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
             _ => return Err(opt.unexpected()),
         }
     }
-    let mut scenario = load_scenario(&scenario_path)?;
+    let (source, text) = scenario_text(&scenario_path)?;
+    let mut scenario = Scenario::parse(&source, &text).map_err(|e| UsageError(e.to_string()))?;
     if let Some(n) = trials {
         scenario.limit_trials(n);
     }
@@ -245,11 +295,29 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
         scenario.counterfactual.horizon_s = h;
     }
     let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    let out = out.unwrap_or_else(|| PathBuf::from("out").join(&scenario.name));
     let mut inputs = Inputs::default();
     if let Some(p) = &scenario_path {
         inputs.add(p);
     }
+    if let Some(spec) = shard_spec {
+        let out = out.unwrap_or_else(|| {
+            PathBuf::from("out")
+                .join(&scenario.name)
+                .join(format!("part-{}-of-{}", spec.k, spec.n))
+        });
+        let manifest = Manifest::new(
+            &scenario,
+            Some(&source),
+            &text,
+            &modes,
+            trials,
+            spec,
+            env!("CARGO_PKG_VERSION"),
+            &build_identity(),
+        );
+        return run_shard(&scenario, manifest, jobs, &inputs, &out, as_json);
+    }
+    let out = out.unwrap_or_else(|| PathBuf::from("out").join(&scenario.name));
     outputs::prepare_dir(&inputs, "--out", &out, &OUTPUTS)?;
     let tty = std::io::stderr().is_terminal();
     if !tty {
@@ -264,8 +332,167 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
     let bar = Progress::new(tty);
     let progress = |done: usize, total: usize| bar.update(done, total);
     let result = run_campaign(&scenario, &modes, jobs, &progress)?;
-    let summaries = summarize(&result, &modes);
-    let summary = report::summary_json(&scenario, &result, &summaries);
+    write_outputs(&scenario, &modes, &result, &inputs, &out, as_json)
+}
+
+/// Runs one shard into `out`, or skips it if `out` holds it finished.
+fn run_shard(
+    scenario: &Scenario,
+    manifest: Manifest,
+    jobs: usize,
+    inputs: &Inputs,
+    out: &std::path::Path,
+    as_json: bool,
+) -> Result<()> {
+    outputs::prepare_dir(
+        inputs,
+        "--out",
+        out,
+        &[shard::MANIFEST, shard::RUNS, shard::TIMING],
+    )?;
+    let spec = manifest.shard;
+    let report = |skipped: bool, runs: usize, wall_s: f64| {
+        if as_json {
+            println!(
+                "{}",
+                json!({"scenario": scenario.name, "shard": format!("{}/{}", spec.k, spec.n),
+                       "runs": runs, "skipped": skipped, "wall_s": wall_s,
+                       "out": out.display().to_string()})
+            );
+        } else if skipped {
+            println!(
+                "rollguard campaign: {} shard {}/{} is already finished in {}; skipped",
+                scenario.name,
+                spec.k,
+                spec.n,
+                out.display()
+            );
+        } else {
+            println!(
+                "rollguard campaign: {} shard {}/{} — {runs} of {} runs, {wall_s:.1} s wall; partial in {}",
+                scenario.name,
+                spec.k,
+                spec.n,
+                manifest.total_items,
+                out.display()
+            );
+        }
+    };
+    if shard::finished(out, &manifest)
+        .map_err(|e| UsageError(format!("--out: {e}; choose another folder for this shard")))?
+    {
+        report(true, manifest.items.len(), 0.0);
+        return Ok(());
+    }
+    // Unfinished (or absent): rerun. The old manifest goes first, so that a
+    // crash from here on leaves a folder that reads as unfinished.
+    let old = out.join(shard::MANIFEST);
+    if old.exists() {
+        std::fs::remove_file(&old).with_context(|| format!("removing {}", old.display()))?;
+    }
+    let all = work_items(scenario, &manifest.modes);
+    let work: Vec<_> = manifest
+        .items
+        .iter()
+        .filter_map(|&i| all.get(i).copied())
+        .collect();
+    let tty = std::io::stderr().is_terminal();
+    if !tty {
+        eprintln!(
+            "rollguard campaign: {} shard {}/{} — {} of {} runs on {jobs} jobs",
+            scenario.name,
+            spec.k,
+            spec.n,
+            work.len(),
+            all.len()
+        );
+    }
+    let bar = Progress::new(tty);
+    let progress = |done: usize, total: usize| bar.update(done, total);
+    let result = run_items(scenario, &work, jobs, &progress)?;
+    let mut written = Outputs::new(inputs, "--out");
+    for (name, text) in shard::part_files(&manifest, &result) {
+        written.write(&out.join(name), text)?;
+    }
+    written.commit()?;
+    report(false, result.runs.len(), result.wall_s);
+    Ok(())
+}
+
+/// Runs `rollguard campaign merge`.
+fn run_merge(argv: Vec<OsString>) -> Result<()> {
+    let mut p = lexopt::Parser::from_args(argv);
+    let (mut dirs, mut out, mut as_json) = (Vec::<PathBuf>::new(), None, false);
+    while let Some(opt) = args::next(&mut p)? {
+        match opt {
+            args::Opt::Value(v) => dirs.push(PathBuf::from(v)),
+            _ => match args::long_name(&opt)?.as_str() {
+                "out" => out = Some(PathBuf::from(p.value()?)),
+                "json" => as_json = true,
+                "help" => {
+                    print!("{HELP}");
+                    return Ok(());
+                }
+                _ => return Err(opt.unexpected()),
+            },
+        }
+    }
+    if dirs.is_empty() {
+        return Err(UsageError(format!(
+            "campaign merge: no partial folders given\n\n{HELP}"
+        ))
+        .into());
+    }
+    let bad = |e: shard::PartError| UsageError(format!("campaign merge: {e}"));
+    let mut parts = Vec::new();
+    let mut inputs = Inputs::default();
+    for d in &dirs {
+        if !d.is_dir() {
+            return Err(UsageError(format!(
+                "campaign merge: `{}` is not a folder (expected a shard's --out)",
+                d.display()
+            ))
+            .into());
+        }
+        for name in [shard::MANIFEST, shard::RUNS, shard::TIMING] {
+            inputs.add(&d.join(name));
+        }
+        parts.push(shard::read_part(d).map_err(bad)?);
+    }
+    let merged = shard::merge(parts).map_err(bad)?;
+    let here = build_identity();
+    if merged.manifest.build != here {
+        return Err(UsageError(format!(
+            "campaign merge: the shards were run by `{}`, this is `{here}`: merge with the binary \
+             that ran them (it reruns one trial per mode for the plots)",
+            merged.manifest.build
+        ))
+        .into());
+    }
+    let out = out.unwrap_or_else(|| PathBuf::from("out").join(&merged.scenario.name));
+    outputs::prepare_dir(&inputs, "--out", &out, &OUTPUTS)?;
+    write_outputs(
+        &merged.scenario,
+        &merged.modes,
+        &merged.result,
+        &inputs,
+        &out,
+        as_json,
+    )
+}
+
+/// Writes a campaign's outputs into `out` and prints its tables (or the
+/// JSON summary): the same for one process and for merged shards.
+fn write_outputs(
+    scenario: &Scenario,
+    modes: &[MonitorChoice],
+    result: &CampaignResult,
+    inputs: &Inputs,
+    out: &std::path::Path,
+    as_json: bool,
+) -> Result<()> {
+    let summaries = summarize(result, modes);
+    let summary = report::summary_json(scenario, result, &summaries);
 
     // Plots of one trial: the first whose unmonitored run rolled (else the first).
     let pick = result
@@ -275,8 +502,8 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
         .map_or(0, |r| r.trial);
     let mut traces = Vec::new();
     if let Some(t) = scenario.trial_by_index(pick) {
-        for &m in &modes {
-            traces.push((m, run_trial(&spec_for(&scenario, t, m, true))?));
+        for &m in modes {
+            traces.push((m, run_trial(&spec_for(scenario, t, m, true))?));
         }
     }
     let title = format!("trial {pick}");
@@ -294,17 +521,17 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
             "summary.json",
             serde_json::to_string_pretty(&summary)? + "\n",
         ),
-        ("runs.csv", report::runs_csv(&scenario, &result)),
+        ("runs.csv", report::runs_csv(scenario, result)),
         (
             "rollovers.svg",
-            report::rollovers_svg(&scenario, &result, &modes),
+            report::rollovers_svg(scenario, result, modes),
         ),
         ("trajectory.svg", report::trajectory_svg(&title, &traces)),
     ];
     if let Some(m) = monitored {
         files.push(("timeline.svg", report::timeline_svg(&title, m, unmonitored)));
     }
-    let mut written = Outputs::new(&inputs, "--out");
+    let mut written = Outputs::new(inputs, "--out");
     for (name, text) in &files {
         written.write(&out.join(name), text)?;
     }
@@ -333,13 +560,13 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
                 .max()
                 .unwrap_or(10);
             print!("  {title:>kw$}");
-            for m in &modes {
+            for m in modes {
                 print!(" {:>w$}", m.as_str(), w = m.as_str().len().max(7));
             }
             println!();
             for (k, v) in obj {
                 print!("  {k:>kw$}");
-                for m in &modes {
+                for m in modes {
                     let w = m.as_str().len().max(7);
                     print!(" {:>w$}", v[m.as_str()].as_u64().unwrap_or(0));
                 }
