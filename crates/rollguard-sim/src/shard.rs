@@ -120,6 +120,19 @@ pub enum PartError {
         /// Its value.
         first: String,
     },
+    /// A folder a shard was to be written into holds another finished
+    /// shard (of another campaign, or another K).
+    #[error("`{}` holds a finished shard of another campaign or another shard: {field} is {found} there, {expected} here", dir.display())]
+    Occupied {
+        /// The folder.
+        dir: PathBuf,
+        /// The manifest field.
+        field: &'static str,
+        /// Its value in the folder.
+        found: String,
+        /// Its value for this shard.
+        expected: String,
+    },
     /// One shard given twice.
     #[error("shard {k}/{n} is given twice: `{}` and `{}`", first.display(), second.display())]
     Duplicate {
@@ -146,8 +159,8 @@ pub enum PartError {
     Scenario {
         /// The partial's folder.
         dir: PathBuf,
-        /// The error.
-        source: ScenarioError,
+        /// The error (boxed: it is large and rare).
+        source: Box<ScenarioError>,
     },
     /// The stored scenario parses to another plan than the shard ran (a
     /// platform file it names changed since).
@@ -790,23 +803,21 @@ pub fn finished(dir: &Path, expected: &Manifest) -> Result<bool, PartError> {
         return Ok(false);
     };
     let m = &part.manifest;
-    if let Some((field, here, first)) = m.differs(expected) {
-        return Err(PartError::Mismatch {
-            field,
-            here_dir: dir.to_path_buf(),
-            here,
-            first_dir: PathBuf::from("(this command)"),
-            first,
-        });
+    let occupied = |field, found, expected| PartError::Occupied {
+        dir: dir.to_path_buf(),
+        field,
+        found,
+        expected,
+    };
+    if let Some((field, found, wanted)) = m.differs(expected) {
+        return Err(occupied(field, found, wanted));
     }
     if m.shard != expected.shard {
-        return Err(PartError::Mismatch {
-            field: "the shard",
-            here_dir: dir.to_path_buf(),
-            here: format!("{}/{}", m.shard.k, m.shard.n),
-            first_dir: PathBuf::from("(this command)"),
-            first: format!("{}/{}", expected.shard.k, expected.shard.n),
-        });
+        return Err(occupied(
+            "the shard",
+            format!("{}/{}", m.shard.k, m.shard.n),
+            format!("{}/{}", expected.shard.k, expected.shard.n),
+        ));
     }
     Ok(m.items == expected.items && m.scenario_text == expected.scenario_text)
 }
@@ -873,7 +884,7 @@ pub fn merge(mut parts: Vec<Part>) -> Result<Merged, PartError> {
     )
     .map_err(|source| PartError::Scenario {
         dir: first_dir.clone(),
-        source,
+        source: Box::new(source),
     })?;
     if let Some(k) = first.trials_limit {
         scenario.limit_trials(k);

@@ -1,0 +1,263 @@
+//! `rollguard campaign --shard K/N` and `rollguard campaign merge`, as a
+//! user (or a job array) runs them.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use serde_json::Value;
+
+/// A tiny scenario: the paper's Husky on 40°, one command (1 m/s, 2 rad/s)
+/// for three quarters of a rotation, 2 trials; the unmonitored run rolls
+/// in trial 1 and the monitored ones intervene.
+fn tiny(seed: u64) -> String {
+    let paper = include_str!("../../../scenarios/paper-40deg.toml");
+    let mut out = String::new();
+    for line in paper.lines() {
+        let line = match line {
+            l if l.starts_with("name = \"paper-40deg\"") => "name = \"tiny\"".to_string(),
+            l if l.starts_with("seed = ") => format!("seed = {seed}"),
+            l if l.starts_with("commands = ") => "commands = [[1.0, 2.0]]".to_string(),
+            l if l.starts_with("trials_per_command = ") => "trials_per_command = 2".to_string(),
+            l if l.starts_with("rotations = ") => "rotations = 0.75".to_string(),
+            l => l.to_string(),
+        };
+        out.push_str(&line);
+        out.push('\n');
+    }
+    out
+}
+
+fn scratch(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("rg-shards-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn rollguard(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_rollguard"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into(),
+        String::from_utf8_lossy(&out.stderr).into(),
+    )
+}
+
+const MODES: &str = "off,brake";
+
+/// Runs `campaign` on `scenario` with `extra` options; asserts success.
+fn campaign(scenario: &Path, out: &Path, extra: &[&str]) -> String {
+    let mut args = vec![
+        "campaign",
+        "--scenario",
+        scenario.to_str().unwrap(),
+        "--monitor",
+        MODES,
+        "--jobs",
+        "1",
+        "--counterfactual",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    let (code, stdout, err) = rollguard(&args);
+    assert_eq!(code, 0, "{args:?}: {err}");
+    stdout
+}
+
+fn shard(scenario: &Path, out: &Path, k: usize, n: usize) -> String {
+    campaign(scenario, out, &["--shard", &format!("{k}/{n}")])
+}
+
+fn merge(parts: &[&Path], out: &Path) -> (i32, String, String) {
+    let mut args = vec!["campaign", "merge"];
+    args.extend(parts.iter().map(|p| p.to_str().unwrap()));
+    args.extend(["--out", out.to_str().unwrap()]);
+    rollguard(&args)
+}
+
+fn read(p: &Path) -> String {
+    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+/// summary.json without the fields that time the work (README: Sharded
+/// campaigns): per mode cpu_s and real_time_factor_per_core, and `timing`.
+fn untimed_summary(dir: &Path) -> Value {
+    let mut v: Value = serde_json::from_str(&read(&dir.join("summary.json"))).unwrap();
+    v.as_object_mut().unwrap().remove("timing");
+    for (_, m) in v["modes"].as_object_mut().unwrap() {
+        let m = m.as_object_mut().unwrap();
+        m.remove("cpu_s").unwrap();
+        m.remove("real_time_factor_per_core").unwrap();
+    }
+    v
+}
+
+/// runs.csv without its wall_s column.
+fn untimed_csv(dir: &Path) -> Vec<Vec<String>> {
+    let text = read(&dir.join("runs.csv"));
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    let wall = header.iter().position(|h| *h == "wall_s").unwrap();
+    text.lines()
+        .map(|l| {
+            let mut f: Vec<String> = l.split(',').map(str::to_string).collect();
+            f.remove(wall);
+            f
+        })
+        .collect()
+}
+
+#[test]
+fn merged_shards_equal_a_one_process_run_field_for_field_timing_aside() {
+    let d = scratch("equal");
+    let sc = d.join("tiny.toml");
+    std::fs::write(&sc, tiny(2023)).unwrap();
+    let one = d.join("one");
+    campaign(&sc, &one, &[]);
+    let parts: Vec<PathBuf> = (1..=3).map(|k| d.join(format!("part{k}"))).collect();
+    // Out of order on purpose: the shards' order on the command line must
+    // not matter.
+    for k in [3, 1, 2] {
+        shard(&sc, &parts[k - 1], k, 3);
+    }
+    let merged = d.join("merged");
+    let (code, _, err) = merge(&[&parts[1], &parts[2], &parts[0]], &merged);
+    assert_eq!(code, 0, "{err}");
+
+    let (a, b) = (untimed_summary(&one), untimed_summary(&merged));
+    assert_eq!(a, b);
+    // The scenario is not trivial: the unmonitored run rolled, the monitors
+    // intervened and the counterfactual scored the onsets.
+    assert!(a["modes"]["off"]["rollovers"].as_u64().unwrap() >= 1, "{a}");
+    assert!(
+        a["modes"]["brake"]["onsets_scored"].as_u64().unwrap() >= 1,
+        "{a}"
+    );
+    assert_eq!(a["modes"]["off"]["runs"], 2);
+    assert_eq!(untimed_csv(&one), untimed_csv(&merged));
+    for svg in ["rollovers.svg", "trajectory.svg", "timeline.svg"] {
+        assert_eq!(read(&one.join(svg)), read(&merged.join(svg)), "{svg}");
+    }
+    // The CPU time is the shards' runs, summed: present, positive.
+    let t: Value = serde_json::from_str(&read(&merged.join("summary.json"))).unwrap();
+    assert_eq!(t["timing"]["jobs"], 3);
+    assert!(t["timing"]["cpu_s"].as_f64().unwrap() > 0.0);
+    std::fs::remove_dir_all(&d).ok();
+}
+
+#[test]
+fn a_finished_shard_is_skipped_and_a_rerun_writes_the_same_partial() {
+    let d = scratch("repeat");
+    let sc = d.join("tiny.toml");
+    std::fs::write(&sc, tiny(2023)).unwrap();
+    let part = d.join("part");
+    shard(&sc, &part, 1, 3);
+    let files = ["manifest.json", "runs.jsonl", "timing.json"];
+    let before: Vec<String> = files.iter().map(|f| read(&part.join(f))).collect();
+    // Rerun into the same folder: skipped, nothing rewritten (the timing,
+    // which a rerun would change, is the same bytes).
+    let said = shard(&sc, &part, 1, 3);
+    assert!(said.contains("already finished"), "{said}");
+    let again: Vec<String> = files.iter().map(|f| read(&part.join(f))).collect();
+    assert_eq!(before, again);
+    // A crashed shard (no manifest, a torn runs file) reruns, to the same
+    // runs and manifest.
+    std::fs::remove_file(part.join("manifest.json")).unwrap();
+    std::fs::write(part.join("runs.jsonl"), "{\"torn").unwrap();
+    let said = shard(&sc, &part, 1, 3);
+    assert!(!said.contains("already finished"), "{said}");
+    assert_eq!(read(&part.join("manifest.json")), before[0]);
+    assert_eq!(read(&part.join("runs.jsonl")), before[1]);
+    // Another shard into the same folder is refused, not overwritten.
+    let (code, _, err) = rollguard(&[
+        "campaign",
+        "--scenario",
+        sc.to_str().unwrap(),
+        "--monitor",
+        MODES,
+        "--counterfactual",
+        "--shard",
+        "2/3",
+        "--out",
+        part.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("the shard is 1/3 there, 2/3 here"), "{err}");
+    assert_eq!(read(&part.join("manifest.json")), before[0]);
+    std::fs::remove_dir_all(&d).ok();
+}
+
+/// Shards of `off` only: the cheapest partials, for the refusals.
+fn cheap_shard(sc: &Path, out: &Path, k: usize, n: usize) {
+    let (code, _, err) = rollguard(&[
+        "campaign",
+        "--scenario",
+        sc.to_str().unwrap(),
+        "--monitor",
+        "off",
+        "--jobs",
+        "1",
+        "--shard",
+        &format!("{k}/{n}"),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+}
+
+#[test]
+fn merge_reports_missing_and_repeated_shards_by_number_and_writes_nothing() {
+    let d = scratch("missing");
+    let sc = d.join("tiny.toml");
+    std::fs::write(&sc, tiny(2023)).unwrap();
+    let p1 = d.join("p1");
+    cheap_shard(&sc, &p1, 1, 3);
+    let merged = d.join("merged");
+    let (code, _, err) = merge(&[&p1], &merged);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("missing shards 2, 3 of 3"), "{err}");
+    let (code, _, err) = merge(&[&p1, &p1], &merged);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("shard 1/3 is given twice"), "{err}");
+    assert!(!merged.join("summary.json").exists());
+    // A folder that is not a finished shard (no manifest) is named.
+    let empty = d.join("empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    let (code, _, err) = merge(&[&p1, &empty], &merged);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("empty") && err.contains("not finished"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(&d).ok();
+}
+
+#[test]
+fn merge_refuses_a_shard_of_another_scenario_and_says_which_field_and_folder() {
+    let d = scratch("other");
+    let (a, b) = (d.join("a.toml"), d.join("b.toml"));
+    std::fs::write(&a, tiny(2023)).unwrap();
+    std::fs::write(&b, tiny(7)).unwrap();
+    let (p1, p2) = (d.join("p1"), d.join("p2"));
+    cheap_shard(&a, &p1, 1, 2);
+    cheap_shard(&b, &p2, 2, 2);
+    let merged = d.join("merged");
+    let (code, _, err) = merge(&[&p1, &p2], &merged);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("scenario's text hash"), "{err}");
+    assert!(err.contains("p2") && err.contains("p1"), "{err}");
+    assert!(!merged.join("summary.json").exists());
+    std::fs::remove_dir_all(&d).ok();
+}
+
+#[test]
+fn shard_values_outside_one_to_n_exit_2_before_any_run() {
+    for bad in ["0/3", "4/3", "3", "x/y", "1/0"] {
+        let (code, _, err) = rollguard(&["campaign", "--shard", bad, "--out", "/nonexistent/x"]);
+        assert_eq!(code, 2, "{bad}: {err}");
+        assert!(err.contains("--shard: expected K/N"), "{bad}: {err}");
+    }
+}
