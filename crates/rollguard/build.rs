@@ -12,6 +12,11 @@ fn git(args: &[&str]) -> Option<String> {
 
 fn main() {
     println!("cargo:rerun-if-changed=build.rs");
+    // Outside a checkout (a source tarball) the commit may be given.
+    println!("cargo:rerun-if-env-changed=ROLLGUARD_GIT_COMMIT");
+    if std::env::var_os("ROLLGUARD_GIT_COMMIT").is_some() {
+        return;
+    }
     let Some(commit) = git(&["rev-parse", "HEAD"]) else {
         return;
     };
