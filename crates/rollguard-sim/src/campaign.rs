@@ -90,11 +90,23 @@ pub fn run_items(
     jobs: usize,
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<CampaignResult, TrialError> {
+    run_items_with(scenario, work, jobs, progress, &|_, _| {})
+}
+
+/// [`run_items`], calling `finished(i, run)` from the worker thread as each
+/// run `i` of `work` finishes (to stream it to disk).
+pub fn run_items_with(
+    scenario: &Scenario,
+    work: &[(MonitorChoice, usize)],
+    jobs: usize,
+    progress: &(dyn Fn(usize, usize) + Sync),
+    finished: &(dyn Fn(usize, &Run) + Sync),
+) -> Result<CampaignResult, TrialError> {
     let wall = Instant::now();
     let total = work.len();
     let next = AtomicUsize::new(0);
     let done = AtomicUsize::new(0);
-    let slots: Mutex<Vec<Option<Result<TrialResult, TrialError>>>> =
+    let slots: Mutex<Vec<Option<Result<Run, TrialError>>>> =
         Mutex::new((0..total).map(|_| None).collect());
     let jobs = jobs.max(1).min(total.max(1));
     std::thread::scope(|s| {
@@ -105,7 +117,14 @@ pub fn run_items(
                 let Some(planned) = scenario.trials.get(t) else {
                     continue;
                 };
-                let r = run_trial(&spec_for(scenario, planned, mode, false));
+                let r = run_trial(&spec_for(scenario, planned, mode, false)).map(|result| Run {
+                    trial: planned.index,
+                    mode,
+                    result,
+                });
+                if let Ok(run) = &r {
+                    finished(i, run);
+                }
                 if let Ok(mut slots) = slots.lock() {
                     slots[i] = Some(r);
                 }
@@ -115,14 +134,8 @@ pub fn run_items(
     });
     let slots = slots.into_inner().unwrap_or_default();
     let mut runs = Vec::with_capacity(total);
-    for (slot, &(mode, t)) in slots.into_iter().zip(work.iter()) {
-        if let (Some(r), Some(planned)) = (slot, scenario.trials.get(t)) {
-            runs.push(Run {
-                trial: planned.index,
-                mode,
-                result: r?,
-            });
-        }
+    for r in slots.into_iter().flatten() {
+        runs.push(r?);
     }
     Ok(CampaignResult {
         runs,

@@ -32,6 +32,9 @@ pub const MANIFEST: &str = "manifest.json";
 pub const RUNS: &str = "runs.jsonl";
 /// The timing's file name.
 pub const TIMING: &str = "timing.json";
+/// The journal a running shard appends each finished run to (removed once
+/// the shard is finished): a rerun after a crash resumes from it.
+pub const JOURNAL: &str = "runs.journal.jsonl";
 /// The largest manifest, runs or timing file read, bytes (1 GiB: 10,000
 /// trials × 7 modes of runs with onsets stay far below).
 pub const MAX_PART_FILE_BYTES: u64 = 1 << 30;
@@ -685,6 +688,64 @@ pub fn part_files(manifest: &Manifest, result: &CampaignResult) -> Vec<(&'static
         (TIMING, format!("{timing}\n")),
         (MANIFEST, format!("{:#}\n", manifest.to_json())),
     ]
+}
+
+/// The journal's first line: the manifest it belongs to (runs' hash unset).
+pub fn journal_header(manifest: &Manifest) -> String {
+    let m = Manifest {
+        runs_hash: String::new(),
+        ..manifest.clone()
+    };
+    format!("{}\n", m.to_json())
+}
+
+/// A journal line: work item `item` (index in the full list) and its run,
+/// wall time included.
+pub fn journal_line(item: usize, run: &Run) -> String {
+    format!(
+        "{}\n",
+        json!({"item": item, "wall_s": f(run.result.wall_s), "run": run_to_json(run)})
+    )
+}
+
+/// The runs a crashed attempt at `manifest`'s shard journalled in `text`,
+/// by item: none if the journal is another shard's or campaign's; read up
+/// to the first line that does not parse (a crash tears the last one).
+pub fn read_journal(path: &Path, text: &str, manifest: &Manifest) -> Vec<(usize, Run)> {
+    let mut lines = text.split_inclusive('\n');
+    let header = lines
+        .next()
+        .and_then(|l| serde_json::from_str::<Value>(l).ok())
+        .and_then(|v| Manifest::from_json(path, &v).ok());
+    let unset = Manifest {
+        runs_hash: String::new(),
+        ..manifest.clone()
+    };
+    if header.as_ref() != Some(&unset) {
+        return Vec::new();
+    }
+    let r = Reader { path };
+    let mut runs = std::collections::BTreeMap::new();
+    for (n, line) in lines.enumerate() {
+        let Some(line) = line.strip_suffix('\n') else {
+            break;
+        };
+        let Ok(v) = serde_json::from_str::<Value>(line) else {
+            break;
+        };
+        let (Ok(item), Ok(wall_s), Ok(mut run)) = (
+            r.usize(&v["item"], "item"),
+            r.f64(&v["wall_s"], "wall_s"),
+            run_from_json(path, n + 2, &v["run"]),
+        ) else {
+            break;
+        };
+        if manifest.items.binary_search(&item).is_ok() {
+            run.result.wall_s = wall_s;
+            runs.entry(item).or_insert(run);
+        }
+    }
+    runs.into_iter().collect()
 }
 
 /// A finished shard read back.

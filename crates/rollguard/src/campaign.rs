@@ -7,7 +7,7 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use rollguard_sim::campaign::{
-    run_campaign, run_items, spec_for, summarize, work_items, CampaignResult,
+    run_campaign, run_items_with, spec_for, summarize, work_items, CampaignResult,
 };
 use rollguard_sim::report;
 use rollguard_sim::scenario::{Scenario, MAX_COUNTERFACTUAL_HORIZON_S};
@@ -348,7 +348,7 @@ fn run_shard(
         inputs,
         "--out",
         out,
-        &[shard::MANIFEST, shard::RUNS, shard::TIMING],
+        &[shard::MANIFEST, shard::RUNS, shard::TIMING, shard::JOURNAL],
     )?;
     let spec = manifest.shard;
     let report = |skipped: bool, runs: usize, wall_s: f64| {
@@ -384,37 +384,109 @@ fn run_shard(
         report(true, manifest.items.len(), 0.0);
         return Ok(());
     }
-    // Unfinished (or absent): rerun. The old manifest goes first, so that a
-    // crash from here on leaves a folder that reads as unfinished.
+    // Unfinished (or absent): run it, resuming from the journal of a crashed
+    // attempt. The old manifest goes first, so that a crash from here on
+    // leaves a folder that reads as unfinished.
     let old = out.join(shard::MANIFEST);
     if old.exists() {
         std::fs::remove_file(&old).with_context(|| format!("removing {}", old.display()))?;
     }
     let all = work_items(scenario, &manifest.modes);
-    let work: Vec<_> = manifest
+    let expected = |item: usize| {
+        all.get(item)
+            .and_then(|&(m, t)| Some((m, scenario.trials.get(t)?.index)))
+    };
+    let journal_path = out.join(shard::JOURNAL);
+    let mut resumed = match std::fs::read_to_string(&journal_path) {
+        Ok(text) => shard::read_journal(&journal_path, &text, &manifest),
+        Err(_) => Vec::new(),
+    };
+    if resumed
+        .iter()
+        .any(|(i, r)| expected(*i) != Some((r.mode, r.trial)))
+    {
+        resumed.clear();
+    }
+    // The journal restarts with what it held that is still good.
+    let mut journal_text = shard::journal_header(&manifest);
+    for (i, r) in &resumed {
+        journal_text.push_str(&shard::journal_line(*i, r));
+    }
+    std::fs::write(&journal_path, &journal_text)
+        .with_context(|| format!("writing {}", journal_path.display()))?;
+    let journal = std::sync::Mutex::new(
+        std::fs::OpenOptions::new()
+            .append(true)
+            .open(&journal_path)
+            .with_context(|| format!("opening {}", journal_path.display()))?,
+    );
+    let todo: Vec<usize> = manifest
         .items
         .iter()
-        .filter_map(|&i| all.get(i).copied())
+        .copied()
+        .filter(|i| resumed.binary_search_by_key(i, |(j, _)| *j).is_err())
         .collect();
+    let work: Vec<_> = todo.iter().filter_map(|&i| all.get(i).copied()).collect();
     let tty = std::io::stderr().is_terminal();
     if !tty {
         eprintln!(
-            "rollguard campaign: {} shard {}/{} — {} of {} runs on {jobs} jobs",
+            "rollguard campaign: {} shard {}/{} — {} of {} runs on {jobs} jobs{}",
             scenario.name,
             spec.k,
             spec.n,
-            work.len(),
-            all.len()
+            manifest.items.len(),
+            all.len(),
+            if resumed.is_empty() {
+                String::new()
+            } else {
+                format!(", {} of them done before (journal)", resumed.len())
+            }
         );
     }
     let bar = Progress::new(tty);
     let progress = |done: usize, total: usize| bar.update(done, total);
-    let result = run_items(scenario, &work, jobs, &progress)?;
+    let failed = std::sync::atomic::AtomicBool::new(false);
+    let stream = |i: usize, run: &rollguard_sim::campaign::Run| {
+        let Some(&item) = todo.get(i) else { return };
+        let line = shard::journal_line(item, run);
+        let ok = journal
+            .lock()
+            .is_ok_and(|mut f| f.write_all(line.as_bytes()).is_ok());
+        if !ok {
+            failed.store(true, std::sync::atomic::Ordering::Relaxed);
+        }
+    };
+    let fresh = run_items_with(scenario, &work, jobs, &progress, &stream)?;
+    if failed.load(std::sync::atomic::Ordering::Relaxed) {
+        anyhow::bail!(
+            "appending to {}: a write failed (disk full?); the shard is unfinished",
+            journal_path.display()
+        );
+    }
+    if fresh.runs.len() != todo.len() {
+        anyhow::bail!(
+            "shard {}/{}: {} runs came back for {} items",
+            spec.k,
+            spec.n,
+            fresh.runs.len(),
+            todo.len()
+        );
+    }
+    let mut runs: Vec<(usize, rollguard_sim::campaign::Run)> = resumed;
+    runs.extend(todo.iter().copied().zip(fresh.runs));
+    runs.sort_by_key(|(i, _)| *i);
+    let result = CampaignResult {
+        runs: runs.into_iter().map(|(_, r)| r).collect(),
+        wall_s: fresh.wall_s,
+        jobs: fresh.jobs,
+    };
     let mut written = Outputs::new(inputs, "--out");
     for (name, text) in shard::part_files(&manifest, &result) {
         written.write(&out.join(name), text)?;
     }
     written.commit()?;
+    std::fs::remove_file(&journal_path)
+        .with_context(|| format!("removing {}", journal_path.display()))?;
     report(false, result.runs.len(), result.wall_s);
     Ok(())
 }

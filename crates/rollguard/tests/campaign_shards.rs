@@ -149,7 +149,7 @@ fn merged_shards_equal_a_one_process_run_field_for_field_timing_aside() {
 }
 
 #[test]
-fn a_finished_shard_is_skipped_and_a_rerun_writes_the_same_partial() {
+fn a_finished_shard_is_skipped_and_a_crashed_one_resumes_to_the_same_partial() {
     let d = scratch("repeat");
     let sc = d.join("tiny.toml");
     std::fs::write(&sc, tiny(2023)).unwrap();
@@ -171,6 +171,44 @@ fn a_finished_shard_is_skipped_and_a_rerun_writes_the_same_partial() {
     assert!(!said.contains("already finished"), "{said}");
     assert_eq!(read(&part.join("manifest.json")), before[0]);
     assert_eq!(read(&part.join("runs.jsonl")), before[1]);
+    // A shard killed midway resumes from its journal: the runs it
+    // finished are not run again (the journalled wall time, made up here,
+    // survives), a torn last line is dropped, the partial is the same.
+    let manifest: Value = serde_json::from_str(&before[0]).unwrap();
+    let timing: Value = serde_json::from_str(&before[2]).unwrap();
+    let mut header = manifest.clone();
+    header["runs_fnv1a64"] = "".into();
+    let first_run: Value = serde_json::from_str(before[1].lines().next().unwrap()).unwrap();
+    let journal = format!(
+        "{header}\n{}\n{{\"item\": {}, \"wal",
+        serde_json::json!({"item": manifest["items"][0], "wall_s": 123.5, "run": first_run}),
+        manifest["items"][1]
+    );
+    assert!(timing["run_wall_s"].as_array().unwrap().len() >= 2);
+    std::fs::remove_file(part.join("manifest.json")).unwrap();
+    std::fs::remove_file(part.join("runs.jsonl")).unwrap();
+    std::fs::write(part.join("runs.journal.jsonl"), journal).unwrap();
+    let (code, _, err) = rollguard(&[
+        "campaign",
+        "--scenario",
+        sc.to_str().unwrap(),
+        "--monitor",
+        MODES,
+        "--jobs",
+        "1",
+        "--counterfactual",
+        "--shard",
+        "1/3",
+        "--out",
+        part.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("1 of them done before (journal)"), "{err}");
+    assert_eq!(read(&part.join("manifest.json")), before[0]);
+    assert_eq!(read(&part.join("runs.jsonl")), before[1]);
+    let timing: Value = serde_json::from_str(&read(&part.join("timing.json"))).unwrap();
+    assert_eq!(timing["run_wall_s"][0], 123.5);
+    assert!(!part.join("runs.journal.jsonl").exists());
     // Another shard into the same folder is refused, not overwritten.
     let (code, _, err) = rollguard(&[
         "campaign",
