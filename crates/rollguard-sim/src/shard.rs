@@ -891,7 +891,7 @@ pub struct Merged {
     pub scenario: Scenario,
     /// The modes.
     pub modes: Vec<MonitorChoice>,
-    /// The manifest of shard 1.
+    /// The manifest of the first partial given.
     pub manifest: Manifest,
     /// The runs, ordered by (mode, trial) as a one-process campaign orders
     /// them. `wall_s` is the longest shard's, `jobs` the shards' sum.

@@ -55,7 +55,8 @@ OPTIONS:
                       runs.csv order, whose index is K-1 modulo N; writes a partial
                       (manifest.json, runs.jsonl, timing.json) into --out [default:
                       out/<scenario name>/part-K-of-N/]; a finished shard in --out is
-                      skipped, an unfinished one rerun
+                      skipped, an unfinished one resumed (each finished run is
+                      appended to runs.journal.jsonl as it ends)
     -h, --help        print this help
 
 `campaign merge` checks that the partials are every shard 1..N of one campaign
@@ -458,8 +459,9 @@ fn run_shard(
     };
     let fresh = run_items_with(scenario, &work, jobs, &progress, &stream)?;
     if failed.load(std::sync::atomic::Ordering::Relaxed) {
-        anyhow::bail!(
-            "appending to {}: a write failed (disk full?); the shard is unfinished",
+        // The journal only saves work from a crash; the runs are in memory.
+        eprintln!(
+            "rollguard campaign: warning: appending to {} failed (disk full?); writing the shard whole",
             journal_path.display()
         );
     }
