@@ -90,6 +90,8 @@ pub struct YawEnergy {
     /// Per tip line ([`SIDES`] order): m·g·R_l, J, and the worst tip angle
     /// β_l, rad (m·g·R_l = 0 where the CG may lie on or past the line).
     lines: [(f64, f64); 4],
+    /// (sin β_l, cos β_l) per line, for [`YawEnergy::index_on_slope`].
+    sin_cos_beta: [(f64, f64); 4],
 }
 
 impl YawEnergy {
@@ -97,6 +99,7 @@ impl YawEnergy {
     pub const OFF: Self = Self {
         half_inertia_kgm2: 0.0,
         lines: [(0.0, 0.0); 4],
+        sin_cos_beta: [(0.0, 1.0); 4],
     };
 
     /// The margin of `platform` (module docs).
@@ -110,9 +113,14 @@ impl YawEnergy {
                 lines[slot] = (m * G_MPS2 * sqrt(d * d + h * h), atan2(d, h));
             }
         }
+        let mut sin_cos_beta = [(0.0, 1.0); 4];
+        for (sc, &(_, beta)) in sin_cos_beta.iter_mut().zip(&lines) {
+            *sc = (crate::math::sin(beta), cos(beta));
+        }
         Self {
             half_inertia_kgm2: 0.5 * yaw_inertia_about_centre_kgm2(platform),
             lines,
+            sin_cos_beta,
         }
     }
 
@@ -136,19 +144,82 @@ impl YawEnergy {
     /// ½·I·max ω² / min_l E_l (≥ 1: the spin may tip the vehicle), and that
     /// line. A zero turn is 0; a turn against a zero barrier `f64::MAX`.
     pub fn index(&self, w_lo: f64, w_hi: f64, tilts_rad: [f64; 4]) -> (f64, Side) {
+        self.ratio(w_lo, w_hi, |slot| self.barrier_j(slot, tilts_rad[slot]))
+    }
+
+    /// [`YawEnergy::index`] with the tilts of [`tilts_toward_lines_rad`]
+    /// (the same arguments), computed without atan2 or cos: with
+    /// (x, y) = (cos α, sin α·c) the tilt α_l toward a line has
+    /// cos α_l = x/r, sin α_l = y/r (r = √(x² + y²)), the barrier exists
+    /// while sin(β − α_l) > 0, and cos(β − α_l) = cos β·cos α_l +
+    /// sin β·sin α_l. The tube calls it on every segment (it was most of a
+    /// step's cost with atan2 and cos).
+    pub fn index_on_slope(
+        &self,
+        w_lo: f64,
+        w_hi: f64,
+        sin_alpha: f64,
+        cos_alpha: f64,
+        sin_range: (f64, f64),
+        cos_range: (f64, f64),
+    ) -> (f64, Side) {
+        let c = [-sin_range.0, sin_range.1, cos_range.1, -cos_range.0];
+        self.ratio(w_lo, w_hi, |slot| {
+            c.get(slot).map_or(0.0, |&cl| {
+                self.barrier_toward(slot, sin_alpha, cos_alpha, cl)
+            })
+        })
+    }
+
+    /// ½·I·max ω² over turn rates within `[w_lo, w_hi]`, J.
+    pub fn kinetic_j(&self, w_lo: f64, w_hi: f64) -> f64 {
+        self.half_inertia_kgm2 * (w_lo * w_lo).max(w_hi * w_hi)
+    }
+
+    /// The smallest barrier at any heading on a slope (sin α, cos α), J:
+    /// every line tilted by the whole slope toward it, the worst case of
+    /// [`YawEnergy::index_on_slope`]'s tilts (α_l ≤ α, and a barrier falls
+    /// as its tilt grows), so ½·I·ω² over it bounds that index from above.
+    pub fn floor_j(&self, sin_alpha: f64, cos_alpha: f64) -> f64 {
+        (0..SIDES.len())
+            .map(|slot| self.barrier_toward(slot, sin_alpha, cos_alpha, 1.0))
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// The barrier of line `slot` tilted by atan2(sin α·c, cos α) toward it.
+    fn barrier_toward(&self, slot: usize, sin_alpha: f64, cos_alpha: f64, c: f64) -> f64 {
+        let (Some(&(mgr, _)), Some(&(sb, cb))) =
+            (self.lines.get(slot), self.sin_cos_beta.get(slot))
+        else {
+            return 0.0;
+        };
+        let (x, y) = (cos_alpha, sin_alpha * c);
+        let r = sqrt(x * x + y * y);
+        let (ca, sa) = if r > 0.0 { (x / r, y / r) } else { (1.0, 0.0) };
+        if mgr > 0.0 && sb * ca - cb * sa > 0.0 {
+            mgr * (1.0 - (cb * ca + sb * sa))
+        } else {
+            0.0
+        }
+    }
+
+    /// ½·I·max ω² over the smallest barrier (`barrier(slot)` per line), and
+    /// that line; the barriers are only evaluated for a turning vehicle.
+    fn ratio(&self, w_lo: f64, w_hi: f64, barrier: impl Fn(usize) -> f64) -> (f64, Side) {
         let w2 = (w_lo * w_lo).max(w_hi * w_hi);
+        let k = self.half_inertia_kgm2 * w2;
+        if k == 0.0 {
+            return (0.0, Side::Front);
+        }
         let mut worst = (f64::INFINITY, Side::Front);
         for (slot, side) in SIDES.iter().enumerate() {
-            let e = self.barrier_j(slot, tilts_rad[slot]);
+            let e = barrier(slot);
             if e < worst.0 {
                 worst = (e, *side);
             }
         }
         let (e, side) = worst;
-        let k = self.half_inertia_kgm2 * w2;
-        if k == 0.0 {
-            (0.0, side)
-        } else if e > 0.0 && !k.is_nan() {
+        if e > 0.0 && !k.is_nan() {
             ((k / e).min(f64::MAX), side)
         } else {
             (f64::MAX, side)
@@ -195,6 +266,70 @@ mod tests {
     }
 
     const FLAT: [f64; 4] = [0.0; 4];
+
+    #[test]
+    fn the_floor_bounds_the_index_at_every_heading() {
+        let y = YawEnergy::new(&top_box());
+        for slope_deg in [0.0f64, 10.0, 30.0, 45.0] {
+            let a = slope_deg.to_radians();
+            let (s, c) = (a.sin(), a.cos());
+            let floor = y.floor_j(s, c);
+            for h in 0..36 {
+                let d = f64::from(h) * 10f64.to_radians();
+                let (sd, cd) = d.sin_cos();
+                let (r, _) = y.index_on_slope(-2.0, 2.0, s, c, (sd, sd), (cd, cd));
+                let bound = y.kinetic_j(-2.0, 2.0) / floor;
+                assert!(
+                    r <= bound * (1.0 + 1e-12),
+                    "{slope_deg}° {h}: {r} > {bound}"
+                );
+            }
+        }
+        // Flat: the floor is the smallest level barrier, 5.43 J (the top
+        // box's worst corner over an axle; see the first test).
+        assert!(
+            (y.floor_j(0.0, 1.0)
+                - y.barrier_j(2, 0.0)
+                    .min(y.barrier_j(3, 0.0))
+                    .min(y.barrier_j(0, 0.0))
+                    .min(y.barrier_j(1, 0.0)))
+            .abs()
+                < 1e-9
+        );
+    }
+
+    #[test]
+    fn the_slope_form_of_the_index_equals_the_tilt_form() {
+        // index_on_slope is index(tilts_toward_lines_rad(...)) without
+        // atan2 and cos: equal to rounding over slopes, headings and turns.
+        for y in [
+            YawEnergy::new(&top_box()),
+            YawEnergy::new(&presets::husky()),
+        ] {
+            for slope_deg in [0.0f64, 5.0, 12.0, 25.0, 40.0, 46.0, 60.0, 89.0, 90.0] {
+                let a = slope_deg.to_radians();
+                let (s, c) = (a.sin(), a.cos());
+                for (sr, cr) in [
+                    ((0.0, 0.0), (1.0, 1.0)),
+                    ((-1.0, 1.0), (-1.0, 1.0)),
+                    ((0.2, 0.7), (-0.3, 0.1)),
+                    ((-0.9, -0.5), (0.4, 0.8)),
+                    ((1.0, 1.0), (0.0, 0.0)),
+                ] {
+                    for w in [0.0, 0.5, 2.0, 3.8] {
+                        let tilt = y.index(-w, w, tilts_toward_lines_rad(s, c, sr, cr));
+                        let fast = y.index_on_slope(-w, w, s, c, sr, cr);
+                        let close =
+                            |p: f64, q: f64| p == q || (p - q).abs() <= 1e-9 * p.abs().max(q.abs());
+                        assert!(
+                            close(tilt.0, fast.0) && (w == 0.0 || tilt.1 == fast.1),
+                            "{slope_deg}° {sr:?} {cr:?} w {w}: {tilt:?} vs {fast:?}"
+                        );
+                    }
+                }
+            }
+        }
+    }
 
     #[test]
     fn the_barrier_is_the_rise_of_the_cg_over_the_tip_line() {

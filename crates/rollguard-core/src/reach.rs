@@ -114,6 +114,10 @@ pub(crate) struct Tube<'a> {
     v: Interval,
     w: Interval,
     result: TubeResult,
+    /// The yaw-energy barrier's floor on this slope, J
+    /// (`YawEnergy::floor_j`): a segment whose ½·I·ω² over it cannot beat
+    /// the segment's quasi-static peak skips the exact energy term.
+    energy_floor_j: f64,
 }
 
 impl<'a> Tube<'a> {
@@ -131,6 +135,9 @@ impl<'a> Tube<'a> {
                 first_exceed_s: None,
                 stoppable: true,
             },
+            energy_floor_j: scene
+                .yaw_energy
+                .floor_j(scene.lateral_gravity_mps2 / G_MPS2, scene.cos_slope),
         };
         tube.evaluate(v, w, Interval::point(0.0), tube.heading, 0.0);
         tube
@@ -153,20 +160,34 @@ impl<'a> Tube<'a> {
         // The yaw-energy margin over the same segment: the terrain's tilt
         // toward each line at the segment's worst heading.
         let sin_alpha = g / G_MPS2;
-        let tilts = crate::energy::tilts_toward_lines_rad(
-            sin_alpha,
-            self.scene.cos_slope,
-            (s.lo, s.hi),
-            (c.lo, c.hi),
-        );
         // It fails where the energy reaches the barrier: ρ_max·E_yaw/E_l
         // against ρ_max (`energy` module docs: why the barrier itself),
         // capped at ENERGY_RATIO_CAP·ρ_max so that a turn against a zero
         // barrier reads as a finite, failing index in diagnostics.
-        let (ratio, energy_side) = self.scene.yaw_energy.index(w.lo, w.hi, tilts);
-        let energy = self.scene.rho_max * ratio.min(ENERGY_RATIO_CAP);
-        if energy > peak {
-            (peak, side) = (energy, energy_side);
+        let ye = &self.scene.yaw_energy;
+        let kinetic_j = ye.kinetic_j(w.lo, w.hi);
+        let bound = if kinetic_j == 0.0 {
+            0.0
+        } else if self.energy_floor_j > 0.0 {
+            self.scene.rho_max * (kinetic_j / self.energy_floor_j).min(ENERGY_RATIO_CAP)
+        } else {
+            self.scene.rho_max * ENERGY_RATIO_CAP
+        };
+        // Exact only where it could matter (the floor bounds it: the
+        // outcome is the same, most segments skip the four barriers).
+        if bound > peak || bound.is_nan() {
+            let (ratio, energy_side) = ye.index_on_slope(
+                w.lo,
+                w.hi,
+                sin_alpha,
+                self.scene.cos_slope,
+                (s.lo, s.hi),
+                (c.lo, c.hi),
+            );
+            let energy = self.scene.rho_max * ratio.min(ENERGY_RATIO_CAP);
+            if energy > peak {
+                (peak, side) = (energy, energy_side);
+            }
         }
         if peak > self.result.peak {
             self.result.peak = peak;
