@@ -350,27 +350,15 @@ pub fn encode_monitor_state(t_s: f64, s: &MonitorState<'_>) -> Vec<u8> {
 /// Decodes a TwistStamped's (stamp s, frame, v, w).
 pub fn decode_twist_stamped(buf: &[u8]) -> Result<(f64, String, f64, f64), CdrError> {
     let mut r = CdrReader::new(buf)?;
-    let sec = r.i32()?;
-    let nanosec = r.u32()?;
-    let frame = r.string()?;
-    let v = r.f64()?;
-    r.f64()?;
-    r.f64()?;
-    r.f64()?;
-    r.f64()?;
-    let w = r.f64()?;
-    Ok((f64::from(sec) + f64::from(nanosec) * 1e-9, frame, v, w))
+    let (stamp_s, frame) = read_header(&mut r)?;
+    let [v, _, _, _, _, w] = read_f64s::<6>(&mut r)?;
+    Ok((stamp_s, frame, v, w))
 }
 
 /// Decodes a Twist's planar (v, w): linear.x and angular.z.
 pub fn decode_twist(buf: &[u8]) -> Result<(f64, f64), CdrError> {
     let mut r = CdrReader::new(buf)?;
-    let v = r.f64()?;
-    r.f64()?;
-    r.f64()?;
-    r.f64()?;
-    r.f64()?;
-    let w = r.f64()?;
+    let [v, _, _, _, _, w] = read_f64s::<6>(&mut r)?;
     Ok((v, w))
 }
 

@@ -196,8 +196,7 @@ pub fn read_csv(path: &str, text: &str, map: &ColumnMap) -> Result<Vec<Row>, Log
             });
         }
         let q = [num(cq[0])?, num(cq[1])?, num(cq[2])?, num(cq[3])?];
-        let yaw =
-            (2.0 * (q[3] * q[2] + q[0] * q[1])).atan2(1.0 - 2.0 * (q[1] * q[1] + q[2] * q[2]));
+        let yaw = yaw_of(q);
         let in_step = match cstate {
             Some((i, v)) => cells.get(i).map(|s| s.trim()) == Some(v),
             None => true,
