@@ -4,30 +4,16 @@
 //! no pose truth. The bag is synthesised here with a known β, gyro bias
 //! and noise, beside a pose truth, so both fits can be held to the answer.
 
+mod common;
+use common::{json, rollguard};
+
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 use rollguard_bag::msgs::{
     encode_imu, encode_joint_state, encode_tf, encode_twist, encode_twist_stamped, imu_type,
     joint_state_type, tf_type, twist_stamped_type, twist_type,
 };
 use rollguard_bag::BagWriter;
-
-fn rollguard(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_rollguard"))
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into(),
-        String::from_utf8_lossy(&out.stderr).into(),
-    )
-}
-
-fn json(stdout: &str) -> serde_json::Value {
-    serde_json::from_str(stdout).unwrap_or_else(|e| panic!("{e}: {stdout}"))
-}
 
 fn repo(rel: &str) -> String {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))

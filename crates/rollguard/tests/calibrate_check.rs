@@ -4,20 +4,10 @@
 //! worktree elsewhere), never copied here; the tests that need them skip,
 //! saying so, where they are absent.
 
-use std::path::PathBuf;
-use std::process::Command;
+mod common;
+use common::{json, rollguard};
 
-fn rollguard(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_rollguard"))
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into(),
-        String::from_utf8_lossy(&out.stderr).into(),
-    )
-}
+use std::path::PathBuf;
 
 /// The path of a shared Husky log, if it is on this machine.
 fn husky_log(name: &str) -> Option<String> {
@@ -35,10 +25,6 @@ fn husky_log(name: &str) -> Option<String> {
         );
         None
     }
-}
-
-fn json(stdout: &str) -> serde_json::Value {
-    serde_json::from_str(stdout).unwrap_or_else(|e| panic!("{e}: {stdout}"))
 }
 
 fn close(j: &serde_json::Value, want: f64, tol: f64) {

@@ -1,18 +1,9 @@
 //! The `rollguard` binary as a user runs it.
 
-use std::process::Command;
+mod common;
+use common::rollguard;
 
-fn rollguard(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_rollguard"))
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into(),
-        String::from_utf8_lossy(&out.stderr).into(),
-    )
-}
+use std::process::Command;
 
 fn assess_json(args: &[&str]) -> serde_json::Value {
     let mut all = vec!["assess", "--json"];
