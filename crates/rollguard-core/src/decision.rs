@@ -114,6 +114,13 @@ pub enum Reason {
     Unrecoverable,
     /// The slope is too steep for the terrain friction to guarantee a stop.
     CannotStopOnSlope,
+    /// Braking, however gently, would pitch the vehicle further over its
+    /// leading axle (even holding speed loads that end past the limit: the
+    /// chassis is pitching over it, or the slope is that steep), and the
+    /// command asks for more speed the same way: the speed rises toward the
+    /// command at the end-safe acceleration, with no turn, to bring the
+    /// wheels back under the centre of gravity.
+    DriveUnderCg,
     /// A recent intervention is held so that it does not flap.
     ReleaseHold,
     /// The command passes, with its speed change limited to the
@@ -183,6 +190,7 @@ impl Reason {
             Reason::CommandLimited => "command_limited",
             Reason::Unrecoverable => "unrecoverable",
             Reason::CannotStopOnSlope => "cannot_stop_on_slope",
+            Reason::DriveUnderCg => "drive_under_cg",
             Reason::ReleaseHold => "release_hold",
             Reason::AccelerationLimited => "acceleration_limited",
             Reason::NonFinite(_) => "non_finite_input",
@@ -283,6 +291,7 @@ impl core::fmt::Display for Reason {
             Reason::CommandLimited => f.write_str("critical: the proposed command is scaled to the largest fraction that leaves a safe stop"),
             Reason::Unrecoverable => f.write_str("unsafe: no stop is guaranteed to stay under the limit; braking"),
             Reason::CannotStopOnSlope => f.write_str("unsafe: terrain friction cannot guarantee a stop on this slope; braking"),
+            Reason::DriveUnderCg => f.write_str("unsafe: braking would pitch the vehicle over its leading axle; speeding up toward the command, no turn, to bring the wheels under the centre of gravity"),
             Reason::ReleaseHold => f.write_str("holding a recent intervention (release hold)"),
             Reason::AccelerationLimited => f.write_str("passed with its speed change limited so the vehicle cannot pitch over"),
             Reason::NonFinite(field) => write!(f, "input `{}` is not finite; fail-safe brake", field.as_str()),

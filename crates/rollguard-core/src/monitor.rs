@@ -380,7 +380,10 @@ impl<M: MotionModel> Monitor<M> {
     /// the previous output) moved toward zero by one ramp step at the
     /// stop's deceleration, no turn. What the brake outputs (the platform's
     /// own deceleration of a (0, 0) command is its acceleration limit,
-    /// 20 m/s² on the Jackal, which pitches it over braking downhill).
+    /// 20 m/s² on the Jackal, which pitches it over braking downhill),
+    /// except where braking would pitch the vehicle over its leading axle
+    /// and the command asks for more speed that way: there the brake
+    /// speeds up toward the command instead (`Reason::DriveUnderCg`).
     pub fn controlled_stop(&self, now_s: f64, state: &MeasuredState) -> Twist {
         self.scene(now_s, state).ramps.stop()
     }
@@ -692,7 +695,12 @@ impl<M: MotionModel> Monitor<M> {
         // speed change limited to the end-safe acceleration.
         let cmd = scene.ramps.shape(proposed);
         let shaped = cmd != proposed;
-        let stop = scene.ramps.stop();
+        // Where braking would pitch the vehicle over its leading axle and the
+        // command asks for more speed that way, the "stop" speeds up toward
+        // it instead (`Ramps::drive_under_cg`): every path below that
+        // brakes outputs this.
+        let recovery = scene.ramps.drive_under_cg(proposed.v_mps);
+        let stop = recovery.unwrap_or_else(|| scene.ramps.stop());
         let cand = self.command_tube(scene, state.twist, cmd);
         let cand_ok = cand.ok(rho_max);
         // Safeable needs the envelope; the candidate check guards against a
@@ -788,6 +796,9 @@ impl<M: MotionModel> Monitor<M> {
         self.memory.last_scale = scale;
         if scale >= 1.0 && shaped && reason != Reason::ReleaseHold {
             reason = Reason::AccelerationLimited;
+        }
+        if scale <= 0.0 && recovery.is_some() {
+            reason = Reason::DriveUnderCg;
         }
         let action = if scale >= 1.0 {
             if shaped {

@@ -186,6 +186,41 @@ impl Ramps {
         }
     }
 
+    /// Where the end index needs the speed to rise — moving forward, even
+    /// holding speed loads the front past the ramps' aim (the chassis
+    /// pitching over its front axle reads as a steeper slope), and likewise
+    /// reversing for the rear — and the command asks for more speed the same
+    /// way: one step toward the command's speed at the end-safe acceleration
+    /// (the acceleration loads the other end), no turn. This drives the
+    /// wheels under the centre of gravity where braking, however slowly,
+    /// would pitch the vehicle further over. `None` elsewhere (then the
+    /// controlled stop is the answer). Its speed lies between the start's
+    /// and the command's, so it never outruns or reverses the command.
+    pub fn drive_under_cg(&self, cmd_v_mps: f64) -> Option<Twist> {
+        let v = self.start.v_mps;
+        // (the end-safe deceleration of the motion, the end-safe rate of
+        // speeding up in its direction)
+        let (brake_room, speed_up) = if v > 0.0 {
+            (self.decel_mps2, self.accel_mps2)
+        } else if v < 0.0 {
+            (self.accel_mps2, self.decel_mps2)
+        } else {
+            return None;
+        };
+        let faster_same_way = cmd_v_mps * v > 0.0 && cmd_v_mps.abs() > v.abs();
+        if brake_room > 0.0 || speed_up <= 0.0 || !faster_same_way {
+            return None;
+        }
+        Some(Twist {
+            v_mps: approach(
+                v,
+                cmd_v_mps,
+                speed_up.min(self.accel_max_mps2) * self.start.dt_s,
+            ),
+            w_radps: 0.0,
+        })
+    }
+
     /// `cmd` with its speed change from the start limited to one step at
     /// the end-safe rates, in the directions where the platform's own rate
     /// limit is more than they allow (elsewhere the platform's limit is left
@@ -278,6 +313,70 @@ mod tests {
         assert_eq!(RampStart::new(0.5, Some((3.0, 0.5)), 0.02).dt_s, 0.02);
         assert_eq!(RampStart::new(0.5, Some((-1.0, 0.5)), 0.02).dt_s, 0.0);
         assert_eq!(RampStart::new(0.5, Some((f64::NAN, 0.5)), 0.02).dt_s, 0.0);
+    }
+
+    /// The stock Husky's ramps on `slope_deg`, facing downhill
+    /// (`downhill` true) or uphill, from `v_mps` with one 20-ms step.
+    fn husky_ramps(slope_deg: f64, downhill: bool, v_mps: f64) -> Ramps {
+        let p = crate::presets::husky();
+        let a = slope_deg.to_radians();
+        let along = if downhill { 1.0 } else { -1.0 };
+        Ramps::new(
+            &crate::rollover::RolloverIndex::new(&p, crate::rollover::IndexForm::PerSide),
+            &p,
+            Interval::point(along * crate::math::G_MPS2 * libm::sin(a)),
+            libm::cos(a),
+            0.8,
+            RampStart::new(v_mps, None, 0.02),
+        )
+    }
+
+    #[test]
+    fn where_holding_speed_pitches_the_front_over_the_speed_rises_toward_a_faster_command() {
+        // Husky, front gain h/(wheelbase/2) = 0.1888/0.256 = 0.7375; the
+        // ramps aim at 0.9·0.8 = 0.72. On 50° facing downhill the front
+        // index at a_x = 0 needs the pull g·sin50 = 7.5124 m/s² below
+        // 0.72·g·cos50/0.7375 = 6.1541: the end-safe deceleration is
+        // 6.1541 − 7.5124 = −1.358 m/s² (it needs a_x ≥ +1.358), the rear
+        // allows 6.1541 + 7.5124, capped at the 3 m/s² limit. One step
+        // toward a 1.0 m/s command from 0.6: 0.6 + 3·0.02 = 0.66, no turn.
+        let r = husky_ramps(50.0, true, 0.6);
+        let crawl = r.stop_rate_mps2(0.6).unwrap();
+        assert!(
+            (crawl - 0.15).abs() < 1e-12,
+            "the stop would crawl at 0.1·1.5, not {crawl}"
+        );
+        let up = r.drive_under_cg(1.0).unwrap();
+        assert!(
+            (up.v_mps - 0.66).abs() < 1e-12 && up.w_radps == 0.0,
+            "{up:?}"
+        );
+        // Never past the command's speed.
+        assert!((r.drive_under_cg(0.61).unwrap().v_mps - 0.61).abs() < 1e-12);
+        // A command no faster the same way, or reversed, is a stop request.
+        for cmd in [0.6, 0.3, 0.0, -0.5] {
+            assert_eq!(r.drive_under_cg(cmd), None, "cmd {cmd}");
+        }
+        // Standing still it does not start driving.
+        assert_eq!(husky_ramps(50.0, true, 0.0).drive_under_cg(1.0), None);
+        // On 40° braking is still end-safe: 0.72·g·cos40/0.7375 = 7.334 >
+        // g·sin40 = 6.3035, a 1.03 m/s² stop.
+        assert_eq!(husky_ramps(40.0, true, 0.6).drive_under_cg(1.0), None);
+    }
+
+    #[test]
+    fn reversing_downhill_the_rear_is_recovered_the_same_way() {
+        // Facing uphill on 50°, backing down at 0.6 m/s: the rear's end-safe
+        // a_x is 6.1541 − 7.5124 = −1.358 m/s² at most (it needs the reverse
+        // speed to grow), the mirror of the forward case.
+        let r = husky_ramps(50.0, false, -0.6);
+        let up = r.drive_under_cg(-1.0).unwrap();
+        assert!(
+            (up.v_mps + 0.66).abs() < 1e-12 && up.w_radps == 0.0,
+            "{up:?}"
+        );
+        assert_eq!(r.drive_under_cg(-0.6), None);
+        assert_eq!(r.drive_under_cg(0.5), None);
     }
 
     #[test]

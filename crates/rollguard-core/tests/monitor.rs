@@ -557,3 +557,51 @@ fn a_top_box_jackal_may_not_spin_in_place_past_its_yaw_energy_margin() {
     let d = m.step(0.0, &state(0.0, 0.0, 0.0, -1.0, 0.0), Twist::new(0.0, -1.0));
     assert_eq!(d.action, Action::Pass, "{d:?}");
 }
+
+/// Regression (paper-40deg at four rotations, trial 75, brake mode; the
+/// unmonitored run survived): the brake cut a 2 rad/s turn on 40°, the nose
+/// swung downhill and a jolt pitched the chassis over its front axle. The
+/// IMU then read 50° facing downhill, where even holding speed loads the
+/// front past the limit, and the stop crawled at 0.1·1.5 m/s² while the
+/// chassis went on over (77° at 9.56 s). Braking cannot help there; speeding
+/// up toward the command can (the wheels run back under the CG): the
+/// monitor now outputs that, with its own reason, in brake and limit mode.
+#[test]
+fn a_husky_pitching_over_its_front_axle_is_driven_under_its_cg_not_braked() {
+    for mode in [Mode::Brake, Mode::Limit] {
+        let mut m = Monitor::new(
+            presets::husky(),
+            Settings {
+                mode,
+                terrain_friction: 1.5,
+                ..Settings::default()
+            },
+        )
+        .unwrap();
+        let s = state(50.0, 0.0, 0.6, 0.0, 0.0);
+        let d = m.step(0.0, &s, Twist::new(1.0, 2.0));
+        // One 20-ms step at the 3 m/s² limit (the rear allows more):
+        // 0.6 + 0.06, no turn (ramp.rs works the numbers).
+        assert_eq!(d.reason, Reason::DriveUnderCg, "{mode:?}: {d:?}");
+        assert_eq!(d.action, Action::Brake);
+        assert!((d.output.v_mps - 0.66).abs() < 1e-9, "{:?}", d.output);
+        assert_eq!(d.output.w_radps, 0.0);
+        // Asked to stop, it stops (at the crawl: nothing better is allowed).
+        let mut m = Monitor::new(
+            presets::husky(),
+            Settings {
+                mode,
+                terrain_friction: 1.5,
+                ..Settings::default()
+            },
+        )
+        .unwrap();
+        let d = m.step(0.0, &s, Twist::ZERO);
+        assert_ne!(d.reason, Reason::DriveUnderCg);
+        assert!(
+            d.output.v_mps < 0.6 && d.output.v_mps > 0.0,
+            "{:?}",
+            d.output
+        );
+    }
+}

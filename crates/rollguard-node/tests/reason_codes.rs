@@ -37,6 +37,7 @@ fn every_reason_code_is_documented_in_the_monitor_state_msg() {
         "command_limited",
         "unrecoverable",
         "cannot_stop_on_slope",
+        "drive_under_cg",
         "release_hold",
         "acceleration_limited",
         "non_finite_input",

@@ -411,3 +411,34 @@ fn the_monitor_does_not_let_a_spinning_top_box_jackal_roll() {
         }
     }
 }
+
+/// Regression: the paper scenario at four rotations (the paper says two to
+/// four; `scenarios/paper-40deg.toml` runs three), trial 75 (1 m/s, 2 rad/s,
+/// μ 3.1): the unmonitored Husky survives (max tilt 18.7°), but brake mode
+/// cut the turn, the nose swung downhill, a jolt pitched the chassis over
+/// its front axle and the crawling stop let it go over (77° at 9.56 s).
+/// Driving the wheels under the CG (`Reason::DriveUnderCg`) holds it. Two
+/// 12.6-s trials.
+#[test]
+fn the_brake_does_not_pitch_a_husky_over_after_cutting_a_turn_on_40_degrees() {
+    let four = PAPER.replace("rotations = 3.0 ", "rotations = 4.0 ");
+    assert_ne!(four, PAPER, "paper-40deg.toml changed; update this test");
+    let s = Scenario::parse("paper-40deg", &four).unwrap();
+    let t = s.trial_by_index(75).unwrap();
+    for mode in [MonitorChoice::Brake, MonitorChoice::Limit] {
+        let r = run_trial(&spec_for(&s, t, mode, false)).unwrap();
+        println!(
+            "trial 75 {}: rolled {}, max tilt {:.1} deg",
+            mode.as_str(),
+            r.rolled,
+            r.max_tilt_deg
+        );
+        assert!(!r.rolled, "trial 75 rolled in {} mode", mode.as_str());
+        assert!(
+            r.max_tilt_deg < 30.0,
+            "trial 75 {}: max tilt {:.1} deg",
+            mode.as_str(),
+            r.max_tilt_deg
+        );
+    }
+}

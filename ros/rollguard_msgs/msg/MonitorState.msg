@@ -49,8 +49,10 @@ float64 time_to_limit_s
 # "stale_odometry", "stale_imu", "rejected_command", "inactive" (lifecycle
 # state not active). Otherwise the monitor's own: "safeable",
 # "command_recoverable", "command_unrecoverable", "command_limited",
-# "unrecoverable", "cannot_stop_on_slope", "release_hold",
-# "acceleration_limited", "non_finite_input", "out_of_range_input",
+# "unrecoverable", "cannot_stop_on_slope", "drive_under_cg" (braking
+# would pitch the vehicle over its leading axle: the speed rises toward
+# the command, no turn, to bring the wheels under the centre of gravity),
+# "release_hold", "acceleration_limited", "non_finite_input", "out_of_range_input",
 # "stale_state", "clock_went_backwards", "command_saturated",
 # "command_refused", in paper mode "paper_safeable", "paper_critical",
 # "paper_unsafe", "paper_hold", and from the campaigns' baseline policies
