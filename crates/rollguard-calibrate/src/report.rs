@@ -7,7 +7,7 @@
 
 use std::fmt::Write as _;
 
-use rollguard_plot::{Axes, Svg, PALETTE};
+use rollguard_plot::{okabe_ito, Axis, Figure, LineStyle, Mark, Panel, PlotError};
 
 use rollguard_core::Platform;
 
@@ -15,66 +15,63 @@ use crate::check::CheckScore;
 use crate::pipeline::Calibration;
 
 /// Figure 2: measured, model and Eq. 1 turn rate over time for step `k`.
-pub fn turn_rate_svg(c: &Calibration, k: usize) -> String {
-    let mut svg = Svg::new(620.0, 320.0);
+pub fn turn_rate_svg(c: &Calibration, k: usize) -> Result<String, PlotError> {
     let Some(s) = c.series.get(k) else {
-        return svg.finish();
+        return Err(PlotError::Empty {
+            panels: 0,
+            columns: 1,
+        });
     };
     let model = c.model_w.get(k).copied().unwrap_or(0.0);
     let eq1: Vec<f64> = s.du_mps.iter().map(|d| d / c.beta_m).collect();
-    let all = s
+    let (lo, hi) = s
         .w_measured
         .iter()
         .chain(&eq1)
         .chain(std::iter::once(&model))
-        .copied();
-    let (lo, hi) = all.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
-        (a.min(x), b.max(x))
-    });
+        .copied()
+        .filter(|x| x.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+            (a.min(x), b.max(x))
+        });
     let pad = 0.1 * (hi - lo).max(0.1);
     let t_end = s.t_s.last().copied().unwrap_or(1.0);
     let t0 = s.t_s.first().copied().unwrap_or(0.0);
-    let ax = Axes {
-        px: (70.0, 40.0, 500.0, 220.0),
-        x: (t0, t_end.max(t0 + 0.1)),
-        y: (lo - pad, hi + pad),
-    };
-    ax.draw(
-        &mut svg,
+    let mut p = Panel::new(
         &format!(
             "step {}: command ({:.2} m/s, {:.2} rad/s)",
             s.label(),
             s.cmd.0,
             s.cmd.1
         ),
-        "time in step, s",
-        "turn rate, rad/s",
-        6,
-        5,
+        Axis::new("time in step, s", t0, t_end.max(t0 + 0.1)),
+        Axis::new("turn rate, rad/s", lo - pad, hi + pad),
     );
-    let line = |ys: &[f64]| -> Vec<(f64, f64)> {
-        s.t_s
-            .iter()
-            .zip(ys)
-            .map(|(t, y)| (ax.sx(*t), ax.sy(*y)))
-            .collect()
-    };
-    svg.polyline(&line(&s.w_measured), PALETTE[0], 1.5);
-    svg.polyline(&line(&eq1), PALETTE[2], 1.2);
-    svg.polyline(&line(&vec![model; s.t_s.len()]), PALETTE[4], 1.2);
-    svg.text(
-        570.0,
-        300.0,
-        "measured (black), Eq. 1 on wheels (blue), model (red)",
-        10.0,
-        "end",
+    let line =
+        |ys: &[f64]| -> Vec<(f64, f64)> { s.t_s.iter().copied().zip(ys.iter().copied()).collect() };
+    p.line(
+        "measured (ground truth)",
+        LineStyle::solid(okabe_ito::BLACK),
+        &line(&s.w_measured),
+    )
+    .line(
+        "Eq. 1 on the measured wheel speeds",
+        LineStyle::solid(okabe_ito::BLUE),
+        &line(&eq1),
+    )
+    .line(
+        "the monitor's model of the command",
+        LineStyle::dashed(okabe_ito::VERMILION),
+        &line(&vec![model; s.t_s.len()]),
     );
-    svg.finish()
+    let mut f = Figure::new(1, (660, 340));
+    f.push(p);
+    f.to_svg()
 }
 
 /// The turn-rate envelope (Eq. 11's first quadratic) over the per-step
 /// error statistics.
-pub fn envelope_svg(c: &Calibration, w_max: f64) -> String {
+pub fn envelope_svg(c: &Calibration, w_max: f64) -> Result<String, PlotError> {
     envelope_plot(
         &c.envelope,
         w_max,
@@ -85,7 +82,7 @@ pub fn envelope_svg(c: &Calibration, w_max: f64) -> String {
 }
 
 /// The forward-speed envelope (Eq. 11's second quadratic).
-pub fn speed_envelope_svg(c: &Calibration, v_max: f64) -> String {
+pub fn speed_envelope_svg(c: &Calibration, v_max: f64) -> Result<String, PlotError> {
     envelope_plot(
         &c.speed_envelope,
         v_max,
@@ -101,33 +98,40 @@ fn envelope_plot(
     title: &str,
     xlabel: &str,
     ylabel: &str,
-) -> String {
-    let w_max = x_max;
-    let mut svg = Svg::new(620.0, 320.0);
+) -> Result<String, PlotError> {
     let e = env.coefficients;
     let f = |x: f64| (e[0] * x * x + e[1] * x + e[2]).max(0.0);
     let ymax = env
         .points
         .iter()
         .map(|p| p.1)
-        .chain((0..=20).map(|i| f(w_max * i as f64 / 20.0)))
+        .chain((0..=20).map(|i| f(x_max * i as f64 / 20.0)))
+        .filter(|y| y.is_finite())
         .fold(0.0, f64::max)
         * 1.1;
-    let ax = Axes {
-        px: (70.0, 40.0, 500.0, 220.0),
-        x: (0.0, w_max),
-        y: (0.0, ymax.max(1e-3)),
-    };
-    ax.draw(&mut svg, title, xlabel, ylabel, 4, 5);
+    let mut p = Panel::new(
+        title,
+        Axis::new(xlabel, 0.0, x_max),
+        Axis::new(ylabel, 0.0, ymax.max(1e-3)),
+    );
     let curve: Vec<(f64, f64)> = (0..=50)
-        .map(|i| w_max * i as f64 / 50.0)
-        .map(|x| (ax.sx(x), ax.sy(f(x))))
+        .map(|i| x_max * i as f64 / 50.0)
+        .map(|x| (x, f(x)))
         .collect();
-    svg.polyline(&curve, PALETTE[4], 1.5);
-    for (x, y) in &env.points {
-        svg.rect(ax.sx(*x) - 2.5, ax.sy(*y) - 2.5, 5.0, 5.0, PALETTE[0], 0.9);
-    }
-    svg.finish()
+    p.line(
+        "fitted bound",
+        LineStyle::solid(okabe_ito::VERMILION),
+        &curve,
+    )
+    .points(
+        "per-step error statistic",
+        okabe_ito::BLACK,
+        Mark::Square,
+        &env.points,
+    );
+    let mut fig = Figure::new(1, (660, 340));
+    fig.push(p);
+    fig.to_svg()
 }
 
 /// The markdown report; `figures` names the SVG files written beside it.
@@ -236,17 +240,17 @@ pub fn markdown(c: &Calibration, source: &str, figures: &[(String, String)]) -> 
     m
 }
 
-/// The `--check` plot: each step's largest error over |ω_c| (black inside
-/// its bound, vermilion outside) and the file's turn-rate bound at v = 0
-/// and at the top speed (the bound also grows with |v_c|).
-pub fn check_svg(score: &CheckScore, platform: &Platform, what: &str) -> String {
-    let mut svg = Svg::new(620.0, 320.0);
+/// The `--check` plot: each step's largest error over |ω_c| (squares
+/// inside its bound, crosses outside) and the file's turn-rate bound at
+/// v = 0 and at the top speed (the bound also grows with |v_c|).
+pub fn check_svg(score: &CheckScore, platform: &Platform, what: &str) -> Result<String, PlotError> {
     let eb = platform.error_bounds;
     let (v_max, w_max) = (platform.limits.v_max_mps, platform.limits.w_max_radps);
     let x_max = score
         .steps
         .iter()
         .map(|s| s.cmd.1.abs())
+        .filter(|x| x.is_finite())
         .fold(w_max, f64::max);
     let ymax = score
         .steps
@@ -256,46 +260,58 @@ pub fn check_svg(score: &CheckScore, platform: &Platform, what: &str) -> String 
         .filter(|y| y.is_finite())
         .fold(0.0, f64::max)
         * 1.1;
-    let ax = Axes {
-        px: (70.0, 40.0, 500.0, 220.0),
-        x: (0.0, x_max),
-        y: (0.0, ymax.max(1e-3)),
-    };
-    ax.draw(
-        &mut svg,
+    let mut p = Panel::new(
         &format!("the file's turn-rate bound against each step's largest error ({what})"),
-        "|commanded turn rate|, rad/s",
-        "|error|, rad/s",
-        4,
-        5,
+        Axis::new("|commanded turn rate|, rad/s", 0.0, x_max),
+        Axis::new("|error|, rad/s", 0.0, ymax.max(1e-3)),
     );
-    for (v, colour) in [(0.0, PALETTE[2]), (v_max, PALETTE[5])] {
+    for (v, label, style) in [
+        (
+            0.0,
+            "bound at v = 0".to_string(),
+            LineStyle::solid(okabe_ito::BLUE),
+        ),
+        (
+            v_max,
+            format!("bound at v_max = {} m/s", short(v_max)),
+            LineStyle::dashed(okabe_ito::REDDISH_PURPLE),
+        ),
+    ] {
         let curve: Vec<(f64, f64)> = (0..=50)
             .map(|i| x_max * i as f64 / 50.0)
-            .map(|x| (ax.sx(x), ax.sy(eb.turn_rate_radps(v, x))))
+            .map(|x| (x, eb.turn_rate_radps(v, x)))
             .collect();
-        svg.polyline(&curve, colour, 1.5);
+        p.line(&label, style, &curve);
     }
-    for s in &score.steps {
-        let out = s.inside < s.points;
-        let y = s.max_error_radps.min(ymax);
-        svg.rect(
-            ax.sx(s.cmd.1.abs()) - 2.5,
-            ax.sy(y) - 2.5,
-            5.0,
-            5.0,
-            if out { PALETTE[4] } else { PALETTE[0] },
-            0.9,
+    let at = |s: &crate::check::StepCheck| (s.cmd.1.abs(), s.max_error_radps.min(ymax));
+    let (outside, inside): (Vec<_>, Vec<_>) = score.steps.iter().partition(|s| s.inside < s.points);
+    let inside: Vec<(f64, f64)> = inside.into_iter().map(at).collect();
+    let outside: Vec<(f64, f64)> = outside.into_iter().map(at).collect();
+    if !inside.is_empty() {
+        p.points(
+            "step inside its bound",
+            okabe_ito::BLACK,
+            Mark::Square,
+            &inside,
         );
     }
-    svg.text(
-        570.0,
-        300.0,
-        "bound at v = 0 (blue) and at v_max (pink); steps inside (black), outside (vermilion)",
-        10.0,
-        "end",
-    );
-    svg.finish()
+    if !outside.is_empty() {
+        p.points(
+            "step with points outside",
+            okabe_ito::VERMILION,
+            Mark::Cross,
+            &outside,
+        );
+    }
+    let mut fig = Figure::new(1, (660, 360));
+    fig.push(p);
+    fig.to_svg()
+}
+
+/// A number written short: at most three decimals, no trailing zeros.
+fn short(x: f64) -> String {
+    let s = format!("{x:.3}");
+    s.trim_end_matches('0').trim_end_matches('.').to_string()
 }
 
 /// The `--check` report: the file's model and bound, per-log and overall

@@ -99,6 +99,9 @@ pub struct Replay {
     pub topics: [String; 3],
     /// The gaps in the log, in order.
     pub gaps: Vec<Gap>,
+    /// The measured twist of every decoded odometry message, at its log
+    /// time (ns), in order: what the plot shows as "measured".
+    pub measured: Vec<(i64, rollguard_core::Twist)>,
     /// How long the timer ticks on after the last message before a gap, ns:
     /// the longest input timeout (or `max_state_age_s`) plus one period.
     pub stale_horizon_ns: i64,
@@ -281,6 +284,7 @@ pub fn replay(
     let mut last_ns = start_ns;
     let mut ticks = Vec::new();
     let mut gaps = Vec::new();
+    let mut measured = Vec::new();
     let stamp = |t: crate::msgs::Time| (!t.is_zero()).then(|| t.to_ns());
     let mut i = 0;
     while let Some(&(t, _)) = msgs.get(i) {
@@ -312,7 +316,15 @@ pub fn replay(
             if m.topic == topics[1] {
                 match decode_cdr::<Odometry>(&m.data) {
                     Some(o) => {
-                        let _ = sup.on_odometry(t, stamp(o.header.stamp), &o.twist.twist);
+                        let tw = &o.twist.twist;
+                        measured.push((
+                            t,
+                            rollguard_core::Twist {
+                                v_mps: tw.linear.x,
+                                w_radps: tw.angular.z,
+                            },
+                        ));
+                        let _ = sup.on_odometry(t, stamp(o.header.stamp), tw);
                     }
                     None => sup.count_malformed(Input::Odometry),
                 }
@@ -353,6 +365,7 @@ pub fn replay(
         start_ns,
         topics,
         gaps,
+        measured,
         stale_horizon_ns,
         unplayable_log_times,
     })

@@ -4,7 +4,9 @@
 use std::path::Path;
 
 use rollguard_bag::{BagError, BagMessage, BagTopic, BagWriter};
-use rollguard_plot::{Axes, Svg, PALETTE};
+use rollguard_plot::{
+    okabe_ito, Axis, Figure, LineStyle, Panel, PlotError, GREY, INTERVENTION, INTERVENTION_OPACITY,
+};
 
 use crate::msgs::{Header, Time, Twist, TwistStamped};
 use crate::replay::{encode_cdr, intervened, Replay};
@@ -61,23 +63,6 @@ impl Timeline {
         (ns - self.start_ns) as f64 * 1e-9 - removed
     }
 
-    /// Log time from the first message, s, at plot time `x`; `None` inside
-    /// a cut.
-    fn log_s(&self, x: f64) -> Option<f64> {
-        let mut removed = 0.0;
-        for &(a, b) in &self.cuts {
-            let xa = (a - self.start_ns) as f64 * 1e-9 - removed;
-            if x < xa {
-                break;
-            }
-            if x <= xa + self.cut_width_s {
-                return None;
-            }
-            removed += (b - a) as f64 * 1e-9 - self.cut_width_s;
-        }
-        Some(x + removed)
-    }
-
     /// Index of the stretch between cuts that `ns` is in.
     fn segment(&self, ns: i64) -> usize {
         self.cuts.iter().filter(|(_, b)| ns >= *b).count()
@@ -92,64 +77,66 @@ fn time_label(s: f64) -> String {
     }
 }
 
-/// The rollover index over the bag (now and peak predicted), the proposed
-/// and output forward speed, interventions shaded. Gaps in the log are cut
-/// to a grey band labelled with their length.
-pub fn index_svg(title: &str, r: &Replay) -> String {
-    let mut svg = Svg::new(820.0, 480.0);
+impl Timeline {
+    /// Plot time of `s` seconds of log time from the first message.
+    fn x_of_log_s(&self, s: f64) -> f64 {
+        self.x(self.start_ns.saturating_add((s * 1e9) as i64))
+    }
+
+    /// Round ticks in log time for each stretch between cuts, placed at
+    /// their plot time: about ten over the whole axis, shared by the
+    /// stretches by width, none closer than `min_gap` of plot time to the
+    /// one before.
+    fn ticks(&self, t_end: f64, end_ns: i64) -> Vec<(f64, String)> {
+        let mut bounds = vec![self.start_ns];
+        for &(a, b) in &self.cuts {
+            bounds.push(a);
+            bounds.push(b);
+        }
+        bounds.push(end_ns.max(self.start_ns));
+        let min_gap = 0.06 * t_end;
+        let mut out: Vec<(f64, String)> = Vec::new();
+        for w in bounds.chunks(2) {
+            let [a, b] = *w else { continue };
+            let la = (a - self.start_ns) as f64 * 1e-9;
+            let lb = (b - self.start_ns) as f64 * 1e-9;
+            let share = (self.x(b) - self.x(a)) / t_end.max(1e-12);
+            let n = ((share * 10.0).round() as usize).max(2);
+            let (ticks, decimals) = rollguard_plot::nice_ticks(la, lb, n, 0.0);
+            for l in ticks {
+                let x = self.x_of_log_s(l);
+                if out.last().is_some_and(|(px, _)| x - px < min_gap) {
+                    continue;
+                }
+                out.push((x, rollguard_plot::tick_label(l, decimals)));
+            }
+        }
+        out
+    }
+}
+
+/// One component of a twist (v or ω).
+type Component = dyn Fn(&rollguard_core::Twist) -> f64;
+
+/// The rollover index over the bag (now and peak predicted, against the
+/// monitor's `rho_max`), and the forward speed and turn rate (proposed,
+/// output and, where the bag has odometry, measured), interventions
+/// shaded. Gaps in the log are cut to a grey band labelled with their
+/// length.
+pub fn index_svg(title: &str, r: &Replay, rho_max: f64) -> Result<String, PlotError> {
     let tl = Timeline::new(r);
-    let t_end = r.ticks.last().map_or(1.0, |(ns, _)| tl.x(*ns)).max(0.1);
-    let top = Axes {
-        px: (70.0, 40.0, 700.0, 170.0),
-        x: (0.0, t_end),
-        y: (0.0, 1.2),
-    };
-    top.draw(
-        &mut svg,
-        &format!("{title}: rollover index"),
-        "",
-        "index",
-        0,
-        6,
-    );
-    let v_max = r
-        .ticks
-        .iter()
-        .map(|(_, k)| k.proposed.v_mps.abs().max(k.decision.output.v_mps.abs()))
-        .filter(|v| v.is_finite())
-        .fold(0.1, f64::max);
-    let bottom = Axes {
-        px: (70.0, 270.0, 700.0, 150.0),
-        x: (0.0, t_end),
-        y: (-v_max, v_max),
-    };
+    let end_ns = r.ticks.last().map_or(r.start_ns, |(ns, _)| *ns);
+    let t_end = tl.x(end_ns).max(0.1);
     let xlabel = if tl.cuts.is_empty() {
         "time in bag, s".to_string()
     } else {
         format!(
-            "time in bag, s ({} gap{} without messages cut, grey)",
+            "time in bag, s ({} gap{} without messages cut to a grey band)",
             tl.cuts.len(),
             if tl.cuts.len() == 1 { "" } else { "s" }
         )
     };
-    bottom.draw(
-        &mut svg,
-        "forward speed: proposed and output",
-        &xlabel,
-        "v, m/s",
-        0,
-        4,
-    );
-    // Time ticks, labelled in log time.
-    for i in 0..=8 {
-        let x = t_end * f64::from(i) / 8.0;
-        let Some(label) = tl.log_s(x) else { continue };
-        for ax in [&top, &bottom] {
-            let (px, base) = (ax.sx(x), ax.px.1 + ax.px.3);
-            svg.line(px, base, px, base + 4.0, "#000", 1.0);
-            svg.text(px, base + 16.0, &time_label(label), 10.0, "middle");
-        }
-    }
+    let x_axis = Axis::new(&xlabel, 0.0, t_end).custom(tl.ticks(t_end, end_ns));
     // Interventions, one band per run of intervening ticks.
     let mut run: Option<(f64, f64)> = None;
     let mut bands = Vec::new();
@@ -162,59 +149,126 @@ pub fn index_svg(title: &str, r: &Replay) -> String {
         }
     }
     bands.extend(run);
-    for (a, b) in bands {
-        for ax in [&top, &bottom] {
-            ax.shade_x(&mut svg, a, b);
-        }
-    }
-    // Gaps.
-    for (g, &(a, b)) in r.gaps.iter().zip(&tl.cuts) {
-        let (xa, xb) = (tl.x(a), tl.x(b));
-        for ax in [&top, &bottom] {
-            let (l, rr) = (ax.sx(xa), ax.sx(xb));
-            svg.rect(l, ax.px.1, (rr - l).max(1.0), ax.px.3, "#777777", 0.35);
-        }
-        svg.text(
-            top.sx((xa + xb) / 2.0),
-            // Between the plots, under the time labels.
-            top.px.1 + top.px.3 + 30.0,
-            &format!("gap {} s", time_label(g.length_s())),
-            9.0,
-            "middle",
-        );
-    }
+    let bands: Vec<(f64, f64, String)> = bands
+        .into_iter()
+        .map(|(a, b)| (a, b, String::new()))
+        .collect();
+    let gaps: Vec<(f64, f64, String)> = r
+        .gaps
+        .iter()
+        .zip(&tl.cuts)
+        .map(|(g, &(a, b))| {
+            (
+                tl.x(a),
+                tl.x(b),
+                format!("gap {} s", time_label(g.length_s())),
+            )
+        })
+        .collect();
+    let no_notes: Vec<(f64, f64, String)> = gaps
+        .iter()
+        .map(|(a, b, _)| (*a, *b, String::new()))
+        .collect();
     // Series, broken at the gaps.
-    let series = |ax: &Axes, f: &dyn Fn(&crate::supervisor::Tick) -> f64| -> Vec<Vec<(f64, f64)>> {
+    let series = |f: &dyn Fn(&crate::supervisor::Tick) -> f64| -> Vec<Vec<(f64, f64)>> {
         let mut out: Vec<Vec<(f64, f64)>> = vec![Vec::new(); tl.cuts.len() + 1];
         for (ns, k) in r.ticks.iter().filter(|(_, k)| f(k).is_finite()) {
-            out[tl.segment(*ns)].push((ax.sx(tl.x(*ns)), ax.sy(f(k).clamp(ax.y.0, ax.y.1))));
+            out[tl.segment(*ns)].push((tl.x(*ns), f(k)));
         }
         out
     };
-    let mut draw = |ax: &Axes, f: &dyn Fn(&crate::supervisor::Tick) -> f64, color, width| {
-        for seg in series(ax, f).iter().filter(|s| !s.is_empty()) {
-            svg.polyline(seg, color, width);
+    let measured = |f: &dyn Fn(&rollguard_core::Twist) -> f64| -> Vec<Vec<(f64, f64)>> {
+        let mut out: Vec<Vec<(f64, f64)>> = vec![Vec::new(); tl.cuts.len() + 1];
+        for (ns, m) in r.measured.iter().filter(|(ns, _)| *ns <= end_ns) {
+            out[tl.segment(*ns)].push((tl.x(*ns), f(m)));
         }
+        out
     };
-    draw(&top, &|k| k.decision.index_now, PALETTE[2], 1.2);
-    draw(&top, &|k| k.decision.peak_index, PALETTE[1], 1.0);
-    draw(&bottom, &|k| k.proposed.v_mps, PALETTE[0], 1.2);
-    draw(&bottom, &|k| k.decision.output.v_mps, PALETTE[1], 1.0);
-    svg.text(
-        780.0,
-        52.0,
-        "index now (blue), peak predicted (orange), intervening (shaded)",
-        10.0,
-        "end",
+    let range = |f: &dyn Fn(&crate::supervisor::Tick) -> f64,
+                 g: &dyn Fn(&rollguard_core::Twist) -> f64| {
+        r.ticks
+            .iter()
+            .map(|(_, k)| f(k).abs())
+            .chain(r.measured.iter().map(|(_, m)| g(m).abs()))
+            .filter(|v| v.is_finite())
+            .fold(0.1, f64::max)
+            * 1.1
+    };
+
+    let mut index = Panel::new(
+        &format!("{title}: rollover index"),
+        x_axis.clone(),
+        Axis::new("rollover index", 0.0, 1.2f64.max(rho_max * 1.2)),
     );
-    svg.text(
-        780.0,
-        282.0,
-        "proposed (black), output (orange)",
-        10.0,
-        "end",
-    );
-    svg.finish()
+    index
+        .bands("intervening", INTERVENTION, INTERVENTION_OPACITY, &bands)
+        .bands("", GREY, 0.35, &gaps)
+        .line_segments(
+            "peak predicted (proposed command)",
+            LineStyle::solid(okabe_ito::ORANGE).width(1),
+            series(&|k| k.decision.peak_index),
+        )
+        .line_segments(
+            "index now",
+            LineStyle::solid(okabe_ito::BLUE),
+            series(&|k| k.decision.index_now),
+        )
+        .hline(
+            &format!("ρ_max {} (the monitor's limit)", short(rho_max)),
+            LineStyle::dashed(okabe_ito::BLACK).width(1),
+            rho_max,
+        );
+
+    let mut panels = vec![index];
+    let v_of = |t: &rollguard_core::Twist| t.v_mps;
+    let w_of = |t: &rollguard_core::Twist| t.w_radps;
+    let components: [(&str, &str, &Component); 2] = [
+        ("forward speed", "v, m/s", &v_of),
+        ("turn rate", "ω, rad/s", &w_of),
+    ];
+    for (what, unit, f) in components {
+        let top = range(
+            &|k| f(&k.proposed).abs().max(f(&k.decision.output).abs()),
+            f,
+        );
+        let mut p = Panel::new(
+            &format!("{what}: proposed, output and measured"),
+            x_axis.clone(),
+            Axis::new(unit, -top, top),
+        );
+        p.bands("intervening", INTERVENTION, INTERVENTION_OPACITY, &bands)
+            .bands("", GREY, 0.35, &no_notes);
+        let m = measured(f);
+        if m.iter().any(|s| !s.is_empty()) {
+            p.line_segments(
+                "measured (odometry)",
+                LineStyle::solid(okabe_ito::SKY_BLUE).width(1),
+                m,
+            );
+        }
+        p.line_segments(
+            "proposed",
+            LineStyle::solid(okabe_ito::BLACK),
+            series(&|k| f(&k.proposed)),
+        )
+        .line_segments(
+            "output",
+            LineStyle::dashed(okabe_ito::VERMILION),
+            series(&|k| f(&k.decision.output)),
+        );
+        panels.push(p);
+    }
+    let mut fig = Figure::new(1, (860, 270));
+    for p in panels {
+        fig.push(p);
+    }
+    fig.to_svg()
+}
+
+/// A number written short: at most three decimals, no trailing zeros.
+fn short(x: f64) -> String {
+    let s = format!("{x:.3}");
+    s.trim_end_matches('0').trim_end_matches('.').to_string()
 }
 
 /// Writes `path`: every original message with its original schema, then
@@ -281,6 +335,7 @@ pub fn write_bag(
 mod tests {
     use super::*;
     use crate::replay::Gap;
+    use rollguard_plot::inspect::{axis_ticks, count_text, polylines, round_ticks, texts};
 
     fn replay_with_gap() -> Replay {
         // Ticks every 20 ms over [0, 1] s and [3601, 3602] s; one gap.
@@ -308,6 +363,7 @@ mod tests {
                 end_ns: 3_601_000_000_000,
                 skipped_ticks: 180_000,
             }],
+            measured: Vec::new(),
             stale_horizon_ns: 520_000_000,
             unplayable_log_times: 0,
         }
@@ -321,20 +377,86 @@ mod tests {
         let end = tl.x(r.ticks.last().unwrap().0);
         assert!((end - 2.06).abs() < 1e-6, "{end}");
         assert!((tl.x(1_000_000_000) - 1.0).abs() < 1e-9);
-        assert_eq!(tl.log_s(0.5), Some(0.5));
-        assert_eq!(tl.log_s(1.02), None, "inside the cut");
-        let after = tl.log_s(1.5).unwrap();
-        assert!((after - 3601.44).abs() < 1e-6, "{after}");
-        let svg = index_svg("t", &r);
-        assert!(
-            svg.contains("gap 3601 s") || svg.contains("gap 3600 s"),
-            "no gap label"
+        // Log time 3601.44 s is plot time 1.5 s (the hour less the band).
+        assert!((tl.x_of_log_s(3601.44) - 1.5).abs() < 1e-6);
+        let svg = index_svg("t", &r, 0.8).unwrap();
+        assert_eq!(
+            count_text(&svg, "gap 3601 s") + count_text(&svg, "gap 3600 s"),
+            1
         );
         // Bounded by ticks: a few hundred bytes a tick, not a point per 20 ms
         // of the hour.
-        assert!(svg.len() < 40_000, "{} bytes", svg.len());
-        // No polyline bridges the gap: one per series and stretch (these
-        // fail-safe ticks have no index, so only the two speed series).
-        assert_eq!(svg.matches("<polyline").count(), 4);
+        assert!(svg.len() < 60_000, "{} bytes", svg.len());
+        // No line bridges the gap: ticks are 20 ms (8 px) apart within a
+        // stretch, the cut band is 3 % of the width (about 23 px).
+        let lines: Vec<_> = polylines(&svg)
+            .into_iter()
+            .filter(|l| l.points.len() > 2)
+            .collect();
+        assert!(lines.len() >= 4, "{lines:?}");
+        for l in &lines {
+            for w in l.points.windows(2) {
+                assert!(
+                    (w[1].0 - w[0].0).abs() < 15,
+                    "{:?} bridges the gap",
+                    l.points
+                );
+            }
+        }
+        // Time ticks are round in log time on both sides of the cut.
+        let labels: Vec<f64> = texts(&svg)
+            .iter()
+            .filter(|t| t.anchor == "middle" && !t.rotated)
+            .filter_map(|t| t.content.parse().ok())
+            .collect();
+        assert!(labels.contains(&0.0) && labels.contains(&1.0), "{labels:?}");
+        assert!(labels.iter().any(|l| *l >= 3601.0), "{labels:?}");
+        for l in &labels {
+            assert!((l * 10.0 - (l * 10.0).round()).abs() < 1e-9, "{l}");
+        }
+    }
+
+    #[test]
+    fn the_replay_plot_shows_the_turn_rate_measured_state_and_rho_max() {
+        let mut r = replay_with_gap();
+        r.gaps.clear();
+        r.ticks.truncate(40);
+        r.measured = r
+            .ticks
+            .iter()
+            .map(|(ns, _)| {
+                (
+                    *ns,
+                    rollguard_core::Twist {
+                        v_mps: 0.5,
+                        w_radps: -0.3,
+                    },
+                )
+            })
+            .collect();
+        let svg = index_svg("t", &r, 0.7).unwrap();
+        for label in [
+            "ω, rad/s",
+            "v, m/s",
+            "turn rate: proposed, output and measured",
+            "ρ_max 0.7 (the monitor's limit)",
+            "index now",
+        ] {
+            assert_eq!(count_text(&svg, label), 1, "{label}");
+        }
+        // Measured and proposed (solid) in each of v and ω.
+        let lines = polylines(&svg);
+        for colour in ["#56B4E9", "#000000"] {
+            let n = lines
+                .iter()
+                .filter(|l| l.stroke == colour && l.points.len() > 2)
+                .count();
+            assert_eq!(n, 2, "{colour}");
+        }
+        // One legend entry in each of the v and ω panels.
+        assert_eq!(count_text(&svg, "measured (odometry)"), 2);
+        for axis in axis_ticks(&svg) {
+            assert!(round_ticks(&axis), "{axis:?}");
+        }
     }
 }

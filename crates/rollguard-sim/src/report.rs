@@ -13,7 +13,10 @@ use crate::campaign::{lower_bound_95, progress_kept, upper_bound_95, CampaignRes
 use crate::scenario::Scenario;
 use crate::trial::{MonitorChoice, TrialResult};
 use crate::vehicle::RollDirection;
-use rollguard_plot::{Axes, Svg, PALETTE};
+use rollguard_plot::{
+    okabe_ito, Axis, Colour, Figure, LineStyle, Mark, Panel, PlotError, GREY, INTERVENTION,
+    INTERVENTION_OPACITY,
+};
 
 fn opt(x: Option<f64>) -> Value {
     x.map_or(Value::Null, num)
@@ -237,14 +240,35 @@ pub fn runs_csv(scenario: &Scenario, result: &CampaignResult) -> String {
     s
 }
 
+/// The colour of a monitor mode in every campaign figure.
+pub fn mode_colour(m: MonitorChoice) -> Colour {
+    match m {
+        MonitorChoice::Off => okabe_ito::BLACK,
+        MonitorChoice::Paper => okabe_ito::ORANGE,
+        MonitorChoice::Brake => okabe_ito::BLUE,
+        MonitorChoice::Limit => okabe_ito::BLUISH_GREEN,
+        MonitorChoice::LateralAccel => okabe_ito::VERMILION,
+        MonitorChoice::TiltStop => okabe_ito::REDDISH_PURPLE,
+        MonitorChoice::Fasm => okabe_ito::SKY_BLUE,
+    }
+}
+
+/// How a mode's line is drawn: the paper's check, which seldom intervenes,
+/// dashed so that the unmonitored line under it still shows.
+fn mode_line(m: MonitorChoice) -> LineStyle {
+    match m {
+        MonitorChoice::Paper => LineStyle::dashed(mode_colour(m)),
+        _ => LineStyle::solid(mode_colour(m)),
+    }
+}
+
 fn bar_chart(
-    svg: &mut Svg,
-    origin: (f64, f64),
     title: &str,
     xlabel: &str,
     data: &BTreeMap<String, BTreeMap<&'static str, usize>>,
     modes: &[MonitorChoice],
-) {
+    legend: bool,
+) -> Panel {
     let max = data
         .values()
         .flat_map(|m| m.values())
@@ -252,50 +276,31 @@ fn bar_chart(
         .max()
         .unwrap_or(0)
         .max(1) as f64;
-    let ax = Axes {
-        px: (origin.0 + 50.0, origin.1 + 30.0, 330.0, 200.0),
-        x: (0.0, data.len().max(1) as f64),
-        y: (0.0, max),
-    };
-    ax.draw(svg, title, xlabel, "rollovers", 0, max.min(10.0) as usize);
-    let group = ax.px.2 / data.len().max(1) as f64;
-    let bw = group * 0.8 / modes.len().max(1) as f64;
-    for (gi, (key, counts)) in data.iter().enumerate() {
-        let gx = ax.px.0 + gi as f64 * group + group * 0.1;
-        for (mi, m) in modes.iter().enumerate() {
-            let n = counts.get(m.as_str()).copied().unwrap_or(0) as f64;
-            let y = ax.sy(n);
-            svg.rect(
-                gx + mi as f64 * bw,
-                y,
-                bw * 0.9,
-                ax.sy(0.0) - y,
-                PALETTE[mi % PALETTE.len()],
-                0.85,
-            );
-        }
-        svg.text(
-            gx + group * 0.4,
-            ax.px.1 + ax.px.3 + 16.0,
-            key,
-            10.0,
-            "middle",
-        );
+    let groups = data.len().max(1) as f64;
+    let ticks = data
+        .keys()
+        .enumerate()
+        .map(|(i, k)| (i as f64 + 0.5, k.clone()))
+        .collect();
+    let mut p = Panel::new(
+        title,
+        Axis::new(xlabel, 0.0, groups).custom(ticks).no_grid(),
+        Axis::new("rollovers", 0.0, max * 1.1).integers(),
+    );
+    let bw = 0.8 / modes.len().max(1) as f64;
+    for (mi, m) in modes.iter().enumerate() {
+        let bars: Vec<(f64, f64, f64)> = data
+            .values()
+            .enumerate()
+            .map(|(gi, counts)| {
+                let n = counts.get(m.as_str()).copied().unwrap_or(0) as f64;
+                let x = gi as f64 + 0.1 + mi as f64 * bw;
+                (x, x + bw * 0.9, n)
+            })
+            .collect();
+        p.bars(if legend { m.as_str() } else { "" }, mode_colour(*m), &bars);
     }
-}
-
-fn legend(svg: &mut Svg, x: f64, y: f64, modes: &[MonitorChoice]) {
-    for (i, m) in modes.iter().enumerate() {
-        svg.rect(
-            x + i as f64 * 80.0,
-            y - 9.0,
-            10.0,
-            10.0,
-            PALETTE[i % PALETTE.len()],
-            0.85,
-        );
-        svg.text(x + i as f64 * 80.0 + 14.0, y, m.as_str(), 11.0, "start");
-    }
+    p
 }
 
 /// Figure 4: rollovers per commanded turn rate and per speed (or, for
@@ -304,54 +309,53 @@ pub fn rollovers_svg(
     scenario: &Scenario,
     result: &CampaignResult,
     modes: &[MonitorChoice],
-) -> String {
-    let mut svg = Svg::new(820.0, 320.0);
+) -> Result<String, PlotError> {
+    let mut fig = Figure::new(2, (430, 330));
     let constant = scenario.trials.iter().all(|t| t.command.is_some());
     if constant {
-        bar_chart(
-            &mut svg,
-            (0.0, 20.0),
+        fig.push(bar_chart(
             "rollovers per commanded turn rate",
-            "turn rate, rad/s",
+            "commanded turn rate, rad/s",
             &rollovers_by(scenario, result, by_w(scenario)),
             modes,
-        );
-        bar_chart(
-            &mut svg,
-            (410.0, 20.0),
+            true,
+        ));
+        fig.push(bar_chart(
             "rollovers per commanded speed",
-            "speed, m/s",
+            "commanded speed, m/s",
             &rollovers_by(scenario, result, by_v(scenario)),
             modes,
-        );
+            false,
+        ));
     } else {
-        bar_chart(
-            &mut svg,
-            (0.0, 20.0),
+        fig.push(bar_chart(
             "rollovers per slope band",
             "slope, deg",
             &rollovers_by(scenario, result, by_slope(scenario)),
             modes,
-        );
-        bar_chart(
-            &mut svg,
-            (410.0, 20.0),
+            true,
+        ));
+        fig.push(bar_chart(
             "rollovers per platform",
             "platform",
             &rollovers_by(scenario, result, by_platform(scenario)),
             modes,
-        );
+            false,
+        ));
     }
-    legend(&mut svg, 60.0, 310.0, modes);
-    svg.finish()
+    fig.to_svg()
 }
 
-/// Figure 5: overhead trajectories of one trial in each mode (x downhill).
-pub fn trajectory_svg(title: &str, traces: &[(MonitorChoice, TrialResult)]) -> String {
-    let mut svg = Svg::new(520.0, 560.0);
+/// Figure 5: overhead trajectories of one trial in each mode (x downhill,
+/// drawn down the page); each rollover marked once, where it happened.
+pub fn trajectory_svg(
+    title: &str,
+    traces: &[(MonitorChoice, TrialResult)],
+) -> Result<String, PlotError> {
     let pts = traces
         .iter()
-        .flat_map(|(_, r)| r.trace.iter().map(|p| (p.y_m, p.x_m)));
+        .flat_map(|(_, r)| r.trace.iter().map(|p| (p.y_m, p.x_m)))
+        .filter(|(a, b)| a.is_finite() && b.is_finite());
     let (mut lo, mut hi) = (
         (f64::INFINITY, f64::INFINITY),
         (f64::NEG_INFINITY, f64::NEG_INFINITY),
@@ -366,50 +370,65 @@ pub fn trajectory_svg(title: &str, traces: &[(MonitorChoice, TrialResult)]) -> S
     }
     let span = (hi.0 - lo.0).max(hi.1 - lo.1).max(1.0) * 1.1;
     let (cx, cy) = ((lo.0 + hi.0) / 2.0, (lo.1 + hi.1) / 2.0);
-    // Screen x = −y (across the slope, left to right), screen down = +x (downhill).
-    let ax = Axes {
-        px: (60.0, 40.0, 420.0, 420.0),
-        x: (-(cx + span / 2.0), -(cx - span / 2.0)),
-        y: (-(cy + span / 2.0), -(cy - span / 2.0)),
-    };
-    ax.draw(
-        &mut svg,
-        title,
-        "across the slope, m (−y)",
-        "up the slope, m (−x)",
-        5,
-        5,
+    // Plot x = −y (across the slope, left to right), plot up = −x (uphill):
+    // equal spans on a near-square plot area.
+    let mut p = Panel::new(
+        &format!("{title}: paths from above (downhill is down)"),
+        Axis::new(
+            "across the slope, m (−y)",
+            -(cx + span / 2.0),
+            -(cx - span / 2.0),
+        ),
+        Axis::new(
+            "up the slope, m (−x)",
+            -(cy + span / 2.0),
+            -(cy - span / 2.0),
+        ),
     );
-    for (i, (m, r)) in traces.iter().enumerate() {
-        let color =
-            PALETTE[MonitorChoice::ALL.iter().position(|x| x == m).unwrap_or(i) % PALETTE.len()];
-        let line: Vec<(f64, f64)> = r
-            .trace
-            .iter()
-            .map(|p| (ax.sx(-p.y_m), ax.sy(-p.x_m)))
-            .collect();
-        svg.polyline(&line, color, 1.5);
-        if let Some(&(x, y)) = line.last() {
-            if r.rolled {
-                svg.text(x, y, "✕ rolled", 11.0, "start");
-            }
+    let mut rolled = Vec::new();
+    for (m, r) in traces {
+        let line: Vec<(f64, f64)> = r.trace.iter().map(|q| (-q.y_m, -q.x_m)).collect();
+        p.line(m.as_str(), mode_line(*m), &line);
+        if r.rolled {
+            rolled.extend(line.last().copied());
         }
     }
-    svg.text(490.0, 60.0, "downhill ↓", 11.0, "end");
-    let modes: Vec<MonitorChoice> = traces.iter().map(|(m, _)| *m).collect();
-    legend(&mut svg, 60.0, 540.0, &modes);
-    svg.finish()
+    if let Some(start) = traces.iter().find_map(|(_, r)| r.trace.first()) {
+        p.points(
+            "start",
+            okabe_ito::BLACK,
+            Mark::Circle,
+            &[(-start.y_m, -start.x_m)],
+        );
+    }
+    if !rolled.is_empty() {
+        p.points("rolled over", okabe_ito::VERMILION, Mark::Cross, &rolled);
+    }
+    let mut fig = Figure::new(1, (540, 600));
+    fig.push(p);
+    fig.to_svg()
+}
+
+/// The limits a timeline draws: the monitor's index threshold and the
+/// simulator's rollover criterion.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TimelineLimits {
+    /// The monitored mode's ρ_max (the index its check holds the
+    /// prediction to: `Settings::rho_max`, 1 in paper mode).
+    pub rho_max: f64,
+    /// Tilt from the slope normal at which a trial counts as rolled, deg.
+    pub rollover_tilt_deg: f64,
 }
 
 /// The index (monitor's view) and the true tilt over time for one trial,
-/// with the monitor's interventions shaded.
+/// with the monitor's interventions shaded and both limits drawn.
 pub fn timeline_svg(
     title: &str,
     monitored: &(MonitorChoice, TrialResult),
     unmonitored: Option<&TrialResult>,
-) -> String {
-    let mut svg = Svg::new(820.0, 520.0);
-    let r = &monitored.1;
+    limits: TimelineLimits,
+) -> Result<String, PlotError> {
+    let (mode, r) = (monitored.0, &monitored.1);
     let t_end = r
         .trace
         .last()
@@ -420,86 +439,71 @@ pub fn timeline_svg(
                 .map_or(0.0, |p| p.t_s),
         )
         .max(0.1);
-    let top = Axes {
-        px: (70.0, 40.0, 700.0, 180.0),
-        x: (0.0, t_end),
-        y: (0.0, 1.2),
-    };
-    top.draw(
-        &mut svg,
-        &format!("{title}: rollover index ({} mode)", monitored.0.as_str()),
-        "",
-        "index",
-        8,
-        6,
-    );
+    let mut shaded = Vec::new();
     for w in r.trace.windows(2) {
         if w[0].action != rollguard_core::Action::Pass {
-            top.shade_x(&mut svg, w[0].t_s, w[1].t_s);
+            match shaded.last_mut() {
+                Some((_, b, _)) if *b == w[0].t_s => *b = w[1].t_s,
+                _ => shaded.push((w[0].t_s, w[1].t_s, String::new())),
+            }
         }
     }
-    let now: Vec<(f64, f64)> = r
-        .trace
-        .iter()
-        .map(|p| (top.sx(p.t_s), top.sy(p.index_now.clamp(0.0, 1.2))))
-        .collect();
-    let peak: Vec<(f64, f64)> = r
-        .trace
-        .iter()
-        .map(|p| (top.sx(p.t_s), top.sy(p.peak_index.clamp(0.0, 1.2))))
-        .collect();
-    svg.polyline(&now, PALETTE[2], 1.2);
-    svg.polyline(&peak, PALETTE[1], 1.0);
-    svg.text(
-        780.0,
-        52.0,
-        "index now (blue), peak predicted (orange), intervening (shaded)",
-        10.0,
-        "end",
+    let index_top = 1.2f64.max(limits.rho_max * 1.2);
+    let mut top = Panel::new(
+        &format!("{title}: rollover index ({} mode)", mode.as_str()),
+        Axis::new("time, s", 0.0, t_end),
+        Axis::new("rollover index", 0.0, index_top),
     );
-    let bottom = Axes {
-        px: (70.0, 290.0, 700.0, 180.0),
-        x: (0.0, t_end),
-        y: (0.0, 90.0),
-    };
-    bottom.draw(
-        &mut svg,
+    let now: Vec<(f64, f64)> = r.trace.iter().map(|p| (p.t_s, p.index_now)).collect();
+    let peak: Vec<(f64, f64)> = r.trace.iter().map(|p| (p.t_s, p.peak_index)).collect();
+    top.bands("intervening", INTERVENTION, INTERVENTION_OPACITY, &shaded)
+        .line(
+            "peak predicted (proposed command)",
+            LineStyle::solid(okabe_ito::ORANGE).width(1),
+            &peak,
+        )
+        .line("index now", LineStyle::solid(okabe_ito::BLUE), &now)
+        .hline(
+            &format!("ρ_max {} (the monitor's limit)", short(limits.rho_max)),
+            LineStyle::dashed(okabe_ito::BLACK).width(1),
+            limits.rho_max,
+        );
+    let mut bottom = Panel::new(
         "true tilt from the slope normal",
-        "time, s",
-        "tilt, deg",
-        8,
-        6,
+        Axis::new("time, s", 0.0, t_end),
+        Axis::new("tilt, deg", 0.0, 90.0),
     );
-    svg.line(
-        bottom.px.0,
-        bottom.sy(75.0),
-        bottom.px.0 + bottom.px.2,
-        bottom.sy(75.0),
-        "#999",
-        1.0,
-    );
-    let tilt: Vec<(f64, f64)> = r
-        .trace
-        .iter()
-        .map(|p| (bottom.sx(p.t_s), bottom.sy(p.tilt_deg.min(90.0))))
-        .collect();
-    svg.polyline(&tilt, PALETTE[2], 1.2);
+    bottom.bands("", INTERVENTION, INTERVENTION_OPACITY, &shaded);
     if let Some(u) = unmonitored {
-        let tilt: Vec<(f64, f64)> = u
-            .trace
-            .iter()
-            .map(|p| (bottom.sx(p.t_s), bottom.sy(p.tilt_deg.min(90.0))))
-            .collect();
-        svg.polyline(&tilt, PALETTE[0], 1.0);
-        svg.text(
-            780.0,
-            302.0,
-            "monitored (blue), unmonitored (black), rollover threshold (grey)",
-            10.0,
-            "end",
+        let tilt: Vec<(f64, f64)> = u.trace.iter().map(|p| (p.t_s, p.tilt_deg)).collect();
+        bottom.line(
+            "unmonitored (off)",
+            mode_line(MonitorChoice::Off).width(1),
+            &tilt,
         );
     }
-    svg.finish()
+    let tilt: Vec<(f64, f64)> = r.trace.iter().map(|p| (p.t_s, p.tilt_deg)).collect();
+    bottom
+        .line(
+            &format!("monitored ({})", mode.as_str()),
+            mode_line(mode),
+            &tilt,
+        )
+        .hline(
+            &format!("rolled over at {}°", short(limits.rollover_tilt_deg)),
+            LineStyle::dashed(GREY).width(1),
+            limits.rollover_tilt_deg,
+        );
+    let mut fig = Figure::new(1, (860, 300));
+    fig.push(top).push(bottom);
+    fig.to_svg()
+}
+
+/// A number written short: at most three decimals, no trailing zeros.
+fn short(x: f64) -> String {
+    let s = format!("{x:.3}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    s.to_string()
 }
 
 /// Writes every output into `dir`.

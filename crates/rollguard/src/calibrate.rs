@@ -531,7 +531,7 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
         for (k, what) in [(pick(false), "in place"), (pick(true), "moving")] {
             if let Some(k) = k {
                 let file = format!("turn-rate-step{}.svg", c.series[k].label());
-                written.write(&dir.join(&file), turn_rate_svg(c, k))?;
+                written.write(&dir.join(&file), turn_rate_svg(c, k)?)?;
                 figures.push((
                     file,
                     format!("Figure 2 ({what}): measured and estimated turn rate over one step"),
@@ -540,7 +540,7 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
         }
         written.write(
             &dir.join("envelope.svg"),
-            envelope_svg(c, base.platform.limits.w_max_radps),
+            envelope_svg(c, base.platform.limits.w_max_radps)?,
         )?;
         figures.push((
             "envelope.svg".into(),
@@ -548,7 +548,7 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
         ));
         written.write(
             &dir.join("speed-envelope.svg"),
-            speed_envelope_svg(c, base.platform.limits.v_max_mps),
+            speed_envelope_svg(c, base.platform.limits.v_max_mps)?,
         )?;
         figures.push((
             "speed-envelope.svg".into(),

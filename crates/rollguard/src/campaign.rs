@@ -575,9 +575,12 @@ fn write_outputs(
         .find(|r| r.mode == MonitorChoice::Off && r.result.rolled)
         .map_or(0, |r| r.trial);
     let mut traces = Vec::new();
+    let mut rho_max = Vec::new();
     if let Some(t) = scenario.trial_by_index(pick) {
         for &m in modes {
-            traces.push((m, run_trial(&spec_for(scenario, t, m, true))?));
+            let spec = spec_for(scenario, t, m, true);
+            rho_max.push((m, spec.effective_settings().map(|s| s.rho_max)));
+            traces.push((m, run_trial(&spec)?));
         }
     }
     let title = format!("trial {pick}");
@@ -598,12 +601,25 @@ fn write_outputs(
         ("runs.csv", report::runs_csv(scenario, result)),
         (
             "rollovers.svg",
-            report::rollovers_svg(scenario, result, modes),
+            report::rollovers_svg(scenario, result, modes)?,
         ),
-        ("trajectory.svg", report::trajectory_svg(&title, &traces)),
+        ("trajectory.svg", report::trajectory_svg(&title, &traces)?),
     ];
     if let Some(m) = monitored {
-        files.push(("timeline.svg", report::timeline_svg(&title, m, unmonitored)));
+        let limits = report::TimelineLimits {
+            // The monitored mode's own limit; an unmonitored pick (only `off`
+            // run) shows the scenario's.
+            rho_max: rho_max
+                .iter()
+                .find(|(mode, _)| *mode == m.0)
+                .and_then(|(_, r)| *r)
+                .unwrap_or(scenario.monitor.rho_max),
+            rollover_tilt_deg: scenario.rollover_tilt_rad.to_degrees(),
+        };
+        files.push((
+            "timeline.svg",
+            report::timeline_svg(&title, m, unmonitored, limits)?,
+        ));
     }
     let mut written = Outputs::new(inputs, "--out");
     for (name, text) in &files {

@@ -35,8 +35,8 @@ is listed. Messages logged at the same instant give one tick.
 
 Prints every stretch in which it would have intervened, with why, and every
 gap. Writes to --out (default out/replay/<bag name>/): summary.json,
-index.svg (index and speed over time, interventions shaded, gaps cut to a
-grey band) and replay.mcap (the original messages plus
+index.svg (index against rho_max, speed and turn rate over time,
+interventions shaded, gaps cut to a grey band) and replay.mcap (the original messages plus
 /rollguard/replay/cmd_vel_out and /rollguard/replay/state). The outputs
 appear together when all are written; --out may not hold the input bag.
 
@@ -209,7 +209,7 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
     let mut written = Outputs::new(&inputs, "--out");
     written.write(
         &out.join("index.svg"),
-        rollguard_node::replay_report::index_svg(&title, &r),
+        rollguard_node::replay_report::index_svg(&title, &r, file.monitor.rho_max)?,
     )?;
     let bag_out = out.join("replay.mcap");
     let n =

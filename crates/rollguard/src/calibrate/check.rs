@@ -136,7 +136,7 @@ pub(super) fn run(
             .collect();
         written.write(
             &dir.join("check.svg"),
-            rollguard_calibrate::report::check_svg(&overall, platform, "overall"),
+            rollguard_calibrate::report::check_svg(&overall, platform, "overall")?,
         )?;
         written.write(
             &dir.join("report.md"),
