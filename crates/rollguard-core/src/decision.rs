@@ -121,6 +121,12 @@ pub enum Reason {
     /// command at the end-safe acceleration, with no turn, to bring the
     /// wheels back under the centre of gravity.
     DriveUnderCg,
+    /// Unsafe state (no stop is guaranteed to stay under the limit), but
+    /// the proposed command provably lowers the risk: its worst case is no
+    /// worse than stopping now, and it ends at an index at least
+    /// `RISK_LOWERING_MIN_DROP` lower than the stop's (turning away from
+    /// the side the slope loads, say); passed.
+    RiskLowering,
     /// A recent intervention is held so that it does not flap.
     ReleaseHold,
     /// The command passes, with its speed change limited to the
@@ -191,6 +197,7 @@ impl Reason {
             Reason::Unrecoverable => "unrecoverable",
             Reason::CannotStopOnSlope => "cannot_stop_on_slope",
             Reason::DriveUnderCg => "drive_under_cg",
+            Reason::RiskLowering => "risk_lowering",
             Reason::ReleaseHold => "release_hold",
             Reason::AccelerationLimited => "acceleration_limited",
             Reason::NonFinite(_) => "non_finite_input",
@@ -291,6 +298,7 @@ impl core::fmt::Display for Reason {
             Reason::CommandLimited => f.write_str("critical: the proposed command is scaled to the largest fraction that leaves a safe stop"),
             Reason::Unrecoverable => f.write_str("unsafe: no stop is guaranteed to stay under the limit; braking"),
             Reason::CannotStopOnSlope => f.write_str("unsafe: terrain friction cannot guarantee a stop on this slope; braking"),
+            Reason::RiskLowering => f.write_str("unsafe, but the command's worst case is no worse than stopping now and it ends at a lower index; passed"),
             Reason::DriveUnderCg => f.write_str("unsafe: braking would pitch the vehicle over its leading axle; speeding up toward the command, no turn, to bring the wheels under the centre of gravity"),
             Reason::ReleaseHold => f.write_str("holding a recent intervention (release hold)"),
             Reason::AccelerationLimited => f.write_str("passed with its speed change limited so the vehicle cannot pitch over"),

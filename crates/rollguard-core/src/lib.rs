@@ -65,7 +65,7 @@ pub use decision::{Action, Class, Decision, Field, Reason};
 pub use error_bounds::{ErrorBounds, Quadratic};
 pub use kinematics::{Twist, WheelSpeeds};
 pub use model::{AnyModel, LinearGraphModel, ModelKind, MotionModel, RateLimitedModel};
-pub use monitor::{Assessment, MeasuredState, Monitor, SetupError};
+pub use monitor::{Assessment, MeasuredState, Monitor, SetupError, RISK_LOWERING_MIN_DROP};
 pub use payload::Payload;
 pub use platform::{
     DriveTrain, Geometry, InvalidParam, Kinematics, Limits, MassProperties, Platform,

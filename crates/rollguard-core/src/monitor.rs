@@ -31,6 +31,14 @@ pub const COMMAND_REFUSE_FACTOR: f64 = 10.0;
 /// sensor fault.
 pub const SPECIFIC_FORCE_MAX_MPS2: f64 = 16.0 * G_MPS2;
 
+/// How much lower than the controlled stop's a command's final index must
+/// be, in an unsafe state, for the command to count as lowering the risk
+/// (`Reason::RiskLowering`): a thousandth of the index, far above the
+/// arithmetic's noise (about 1e-15), so that a command no different from
+/// stopping is not passed as better, and small enough that a turn in place
+/// over one period (a few degrees of heading) can show its gain.
+pub const RISK_LOWERING_MIN_DROP: f64 = 0.001;
+
 /// What the platform's sensors say now.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MeasuredState {
@@ -736,6 +744,16 @@ impl<M: MotionModel> Monitor<M> {
                 )
             }
             (Class::Critical, Some(b)) => (0.0, Reason::CommandUnrecoverable, b),
+            // No stop is safe: a command whose worst case is no worse than
+            // stopping now and that ends lower (the same tube maths) is the
+            // better of the two, so it passes.
+            (Class::Unsafe, Some(b))
+                if cand.peak <= b.peak
+                    && cand.last <= b.last - RISK_LOWERING_MIN_DROP
+                    && cand.stoppable == b.stoppable =>
+            {
+                (1.0, Reason::RiskLowering, cand)
+            }
             (_, Some(b)) => (
                 0.0,
                 if b.stoppable {
@@ -757,7 +775,9 @@ impl<M: MotionModel> Monitor<M> {
                     .memory
                     .last_intervention_s
                     .is_some_and(|t| now_s - t < self.settings.release_hold_s);
-                if scale == 1.0 && held {
+                // A risk-lowering command is better than the stop the hold
+                // would give (the check shows it): it is not held.
+                if scale == 1.0 && held && reason != Reason::RiskLowering {
                     scale = 0.0;
                     reason = Reason::ReleaseHold;
                     out_tube = brake.unwrap_or_else(|| self.command_tube(scene, state.twist, stop));
@@ -769,6 +789,9 @@ impl<M: MotionModel> Monitor<M> {
                 // an unsafe state is not resumed into the same manoeuvre.
                 if scale <= 0.0 {
                     self.memory.last_stop_s = Some(now_s);
+                } else if reason == Reason::RiskLowering {
+                    // Better than the stop (or any blend toward it) by the
+                    // check: neither held nor capped.
                 } else if self
                     .memory
                     .last_stop_s
@@ -778,7 +801,7 @@ impl<M: MotionModel> Monitor<M> {
                     reason = Reason::ReleaseHold;
                     out_tube = brake.unwrap_or_else(|| self.command_tube(scene, state.twist, stop));
                 }
-                if let Some(prev) = prev_now_s {
+                if let Some(prev) = prev_now_s.filter(|_| reason != Reason::RiskLowering) {
                     let cap =
                         self.memory.last_scale + self.settings.limit_release_per_s * (now_s - prev);
                     if scale > cap {
@@ -794,7 +817,7 @@ impl<M: MotionModel> Monitor<M> {
             Mode::Paper => {}
         }
         self.memory.last_scale = scale;
-        if scale >= 1.0 && shaped && reason != Reason::ReleaseHold {
+        if scale >= 1.0 && shaped && !matches!(reason, Reason::ReleaseHold | Reason::RiskLowering) {
             reason = Reason::AccelerationLimited;
         }
         if scale <= 0.0 && recovery.is_some() {

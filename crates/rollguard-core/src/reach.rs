@@ -98,6 +98,9 @@ pub(crate) struct TubeResult {
     pub first_exceed_s: Option<f64>,
     /// False when the slope's friction cannot guarantee a stop.
     pub stoppable: bool,
+    /// The index of the tube's last evaluation: the static condition after
+    /// the stop, or, where no stop is guaranteed, the last segment's.
+    pub last: f64,
 }
 
 impl TubeResult {
@@ -134,6 +137,7 @@ impl<'a> Tube<'a> {
                 side: Side::Right,
                 first_exceed_s: None,
                 stoppable: true,
+                last: f64::NEG_INFINITY,
             },
             energy_floor_j: scene
                 .yaw_energy
@@ -189,6 +193,7 @@ impl<'a> Tube<'a> {
                 (peak, side) = (energy, energy_side);
             }
         }
+        self.result.last = peak;
         if peak > self.result.peak {
             self.result.peak = peak;
             self.result.side = side;

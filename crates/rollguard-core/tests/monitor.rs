@@ -605,3 +605,47 @@ fn a_husky_pitching_over_its_front_axle_is_driven_under_its_cg_not_braked() {
         );
     }
 }
+
+/// Issue 16 item 3: past the limit the monitor braked every command, even
+/// one that would have lowered the risk. A Husky standing 10° off the fall
+/// line of 48° (grip guaranteed 1.5, so a stop is possible) is past ρ_max on
+/// its front (0.824 at rest): no stop keeps it under the limit. Turning in
+/// place away from the fall line (ω > 0 here: the heading grows) ends at a
+/// lower index with a worst case no worse than stopping, so it passes as
+/// `risk_lowering`, in both modes and through a release hold; turning
+/// toward the fall line is braked.
+#[test]
+fn in_an_unsafe_state_a_turn_that_lowers_the_risk_passes_and_one_that_raises_it_is_braked() {
+    for mode in [Mode::Brake, Mode::Limit] {
+        let mk = || {
+            Monitor::new(
+                presets::husky(),
+                Settings {
+                    mode,
+                    terrain_friction: 1.5,
+                    ..Settings::default()
+                },
+            )
+            .unwrap()
+        };
+        let s = |t| state(48.0, 10.0, 0.0, 0.0, t);
+        let mut m = mk();
+        let away = m.step(0.0, &s(0.0), Twist::new(0.0, 0.5));
+        assert_eq!(away.class, Class::Unsafe, "{mode:?}: {away:?}");
+        assert_eq!(away.reason, Reason::RiskLowering, "{mode:?}: {away:?}");
+        assert_eq!(away.output, Twist::new(0.0, 0.5));
+        assert!(away.output_peak_index > 0.8);
+        let mut m = mk();
+        let toward = m.step(0.0, &s(0.0), Twist::new(0.0, -0.5));
+        assert_eq!(toward.action, Action::Brake, "{mode:?}: {toward:?}");
+        assert_eq!(toward.output, Twist::ZERO);
+        // Right after that brake (inside the 0.3-s release hold) the
+        // risk-lowering turn still passes: the hold would only brake it.
+        let again = m.step(0.02, &s(0.02), Twist::new(0.0, 0.5));
+        assert_eq!(again.reason, Reason::RiskLowering, "{mode:?}: {again:?}");
+        // Standing still is not "lower" than stopping.
+        let mut m = mk();
+        let still = m.step(0.0, &s(0.0), Twist::ZERO);
+        assert_eq!(still.action, Action::Brake, "{mode:?}: {still:?}");
+    }
+}

@@ -1006,13 +1006,13 @@ impl Supervisor {
             (Some(InputFault::RejectedCommand), _) => Level::Error,
             (Some(InputFault::Inactive), _) => Level::Warn,
             (Some(_), _) => Level::Stale,
-            (None, rollguard_core::Action::Pass) => {
-                if decision.class == rollguard_core::Class::Safeable {
-                    Level::Ok
-                } else {
-                    Level::Warn
-                }
-            }
+            // A pass in an unsafe state (`risk_lowering`) is still an
+            // unsafe state: ERROR, as a brake there would be.
+            (None, rollguard_core::Action::Pass) => match decision.class {
+                rollguard_core::Class::Safeable => Level::Ok,
+                rollguard_core::Class::Unsafe => Level::Error,
+                _ => Level::Warn,
+            },
             (None, rollguard_core::Action::Limit) => Level::Warn,
             (None, rollguard_core::Action::Brake) => Level::Error,
         };

@@ -38,6 +38,7 @@ fn every_reason_code_is_documented_in_the_monitor_state_msg() {
         "unrecoverable",
         "cannot_stop_on_slope",
         "drive_under_cg",
+        "risk_lowering",
         "release_hold",
         "acceleration_limited",
         "non_finite_input",
