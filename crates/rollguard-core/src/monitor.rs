@@ -746,11 +746,15 @@ impl<M: MotionModel> Monitor<M> {
             (Class::Critical, Some(b)) => (0.0, Reason::CommandUnrecoverable, b),
             // No stop is safe: a command whose worst case is no worse than
             // stopping now and that ends lower (the same tube maths) is the
-            // better of the two, so it passes.
+            // better of the two, so it passes. Only where friction can stop
+            // the vehicle: otherwise neither tube reaches a standstill (both
+            // end after phase 1) and comparing them shows nothing (it passed
+            // (1 m/s, 2 rad/s) at 0.35 m/s on a pitching 40° Husky).
             (Class::Unsafe, Some(b))
-                if cand.peak <= b.peak
-                    && cand.last <= b.last - RISK_LOWERING_MIN_DROP
-                    && cand.stoppable == b.stoppable =>
+                if cand.stoppable
+                    && b.stoppable
+                    && cand.peak <= b.peak
+                    && cand.last <= b.last - RISK_LOWERING_MIN_DROP =>
             {
                 (1.0, Reason::RiskLowering, cand)
             }

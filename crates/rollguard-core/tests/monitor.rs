@@ -649,3 +649,27 @@ fn in_an_unsafe_state_a_turn_that_lowers_the_risk_passes_and_one_that_raises_it_
         assert_eq!(still.action, Action::Brake, "{mode:?}: {still:?}");
     }
 }
+
+/// Regression (paper-40deg at four rotations, trial 79, brake mode, while
+/// `risk_lowering` compared tubes that friction could not stop): with no
+/// stop guaranteed neither tube reaches a standstill, both end after
+/// phase 1, and the comparison passed the full (1 m/s, 2 rad/s) at
+/// 0.35 m/s on a chassis pitched to read 46–47°: the Husky reached 48.8° of
+/// tilt (9.7° before). Past the friction limit nothing is risk-lowering.
+#[test]
+fn past_the_friction_limit_no_command_passes_as_risk_lowering() {
+    for mode in [Mode::Brake, Mode::Limit] {
+        let mut m = Monitor::new(
+            presets::husky(),
+            Settings {
+                mode,
+                ..Settings::default()
+            },
+        )
+        .unwrap();
+        let d = m.step(0.0, &state(46.0, 30.0, 0.35, 0.0, 0.0), Twist::new(1.0, 2.0));
+        assert_eq!(d.class, Class::Unsafe, "{mode:?}: {d:?}");
+        assert_eq!(d.reason, Reason::CannotStopOnSlope, "{mode:?}: {d:?}");
+        assert_eq!(d.output.w_radps, 0.0);
+    }
+}
