@@ -667,7 +667,11 @@ fn past_the_friction_limit_no_command_passes_as_risk_lowering() {
             },
         )
         .unwrap();
-        let d = m.step(0.0, &state(46.0, 30.0, 0.35, 0.0, 0.0), Twist::new(1.0, 2.0));
+        let d = m.step(
+            0.0,
+            &state(46.0, 30.0, 0.35, 0.0, 0.0),
+            Twist::new(1.0, 2.0),
+        );
         assert_eq!(d.class, Class::Unsafe, "{mode:?}: {d:?}");
         assert_eq!(d.reason, Reason::CannotStopOnSlope, "{mode:?}: {d:?}");
         assert_eq!(d.output.w_radps, 0.0);
