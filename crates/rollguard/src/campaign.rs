@@ -67,8 +67,8 @@ and build as this binary) and writes what one process would have written into
 Writes summary.json, runs.csv, rollovers.svg (Figure 4), trajectory.svg
 (Figure 5) and timeline.svg (index and tilt over time) into --out, all
 together once every run is done; --out is checked before the first run.
-Progress goes to stderr: a bar on a terminal, else a line every 10 s or 5 %
-of the runs (done/total, rate, time left).
+Progress goes to stderr: on a terminal a bar (runs done, rate, time left),
+else a line every 10 s or 5 % of the runs (done/total, rate, time left).
 ";
 
 /// Files `campaign` writes into `--out`.
@@ -98,42 +98,72 @@ fn duration_text(s: f64) -> String {
     }
 }
 
-/// Progress for a campaign: the bar on a terminal; on anything else (a
-/// pipe, a file, CI) a line at most every [`PROGRESS_LINE_EVERY_S`] and at
-/// every [`PROGRESS_LINE_FRACTION`] of the runs, and at the end.
+/// Progress for a campaign: on a terminal an indicatif bar (runs done of
+/// the total, rate, time left); on anything else (a pipe, a file, CI) a line
+/// at most every [`PROGRESS_LINE_EVERY_S`] and at every
+/// [`PROGRESS_LINE_FRACTION`] of the runs, and at the end.
 struct Progress {
-    tty: bool,
+    /// The terminal's bar; `None` off a terminal.
+    bar: Option<indicatif::ProgressBar>,
     started: std::time::Instant,
     /// Time of the last line, s since `started`, and the runs done then.
     last: std::sync::Mutex<(f64, usize)>,
 }
 
+/// The bar's layout: elapsed time, bar, runs, rate and time left.
+const BAR_TEMPLATE: &str = "{elapsed_precise} [{bar:40}] {pos}/{len} runs, {rate}, {eta} left";
+
 impl Progress {
-    fn new(tty: bool) -> Self {
+    /// Progress for `total` runs; a bar if `tty`.
+    fn new(tty: bool, total: usize) -> Self {
+        let bar = tty.then(|| {
+            let bar = indicatif::ProgressBar::new(total as u64);
+            // The template is a constant: it parses, or the bar falls back
+            // to indicatif's default layout rather than failing a campaign.
+            if let Ok(style) = indicatif::ProgressStyle::with_template(BAR_TEMPLATE) {
+                bar.set_style(style.progress_chars("#>-").with_key(
+                    "rate",
+                    |s: &indicatif::ProgressState, w: &mut dyn std::fmt::Write| {
+                        let _ = write!(w, "{:.2} runs/s", s.per_sec());
+                    },
+                ));
+            }
+            // Elapsed time and the estimate move between runs too.
+            bar.enable_steady_tick(std::time::Duration::from_secs(1));
+            bar
+        });
         Self {
-            tty,
+            bar,
             started: std::time::Instant::now(),
             last: std::sync::Mutex::new((0.0, 0)),
         }
     }
 
     fn update(&self, done: usize, total: usize) {
-        let mut err = std::io::stderr().lock();
-        if self.tty {
-            let w = 40;
-            let filled = done * w / total.max(1);
-            let _ = write!(
-                err,
-                "\r[{}{}] {done}/{total} runs",
-                "#".repeat(filled),
-                " ".repeat(w - filled)
-            );
-            if done == total {
-                let _ = writeln!(err);
+        if let Some(bar) = &self.bar {
+            bar.set_length(total as u64);
+            // Worker threads report out of order: never step back.
+            if done as u64 > bar.position() {
+                bar.set_position(done as u64);
             }
-            let _ = err.flush();
+            if done >= total {
+                bar.finish();
+            }
             return;
         }
+        self.line(done, total);
+    }
+
+    /// Ends the bar (if any) before anything else is printed: its ticker
+    /// would otherwise redraw over the tables.
+    fn finish(&self) {
+        if let Some(bar) = &self.bar {
+            bar.finish();
+        }
+    }
+
+    /// A progress line off a terminal, if one is due.
+    fn line(&self, done: usize, total: usize) {
         let Ok(mut last) = self.last.lock() else {
             return;
         };
@@ -151,6 +181,7 @@ impl Progress {
         } else {
             format!("about {} left", duration_text((total - done) as f64 / rate))
         };
+        let mut err = std::io::stderr().lock();
         let _ = writeln!(
             err,
             "rollguard campaign: {done}/{total} runs ({:.0} %), {rate:.2} runs/s, {left}",
@@ -330,9 +361,10 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
             modes.len()
         );
     }
-    let bar = Progress::new(tty);
+    let bar = Progress::new(tty, scenario.trials.len() * modes.len());
     let progress = |done: usize, total: usize| bar.update(done, total);
     let result = run_campaign(&scenario, &modes, jobs, &progress)?;
+    bar.finish();
     write_outputs(&scenario, &modes, &result, &inputs, &out, as_json)
 }
 
@@ -444,7 +476,7 @@ fn run_shard(
             }
         );
     }
-    let bar = Progress::new(tty);
+    let bar = Progress::new(tty, work.len());
     let progress = |done: usize, total: usize| bar.update(done, total);
     let failed = std::sync::atomic::AtomicBool::new(false);
     let stream = |i: usize, run: &rollguard_sim::campaign::Run| {
@@ -458,6 +490,7 @@ fn run_shard(
         }
     };
     let fresh = run_items_with(scenario, &work, jobs, &progress, &stream)?;
+    bar.finish();
     if failed.load(std::sync::atomic::Ordering::Relaxed) {
         // The journal only saves work from a crash; the runs are in memory.
         eprintln!(

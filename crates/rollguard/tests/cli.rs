@@ -852,9 +852,9 @@ fn a_scenario_name_cannot_write_outside_out() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
-#[test]
-fn a_piped_campaign_prints_progress_lines() {
-    let dir = scratch("progress");
+/// The progress tests' scenario: one command, 2 trials of a tenth of a
+/// rotation (4 runs in off and brake).
+fn progress_scenario(dir: &std::path::Path) -> std::path::PathBuf {
     let sc = dir.join("tiny.toml");
     let text = include_str!("../../../scenarios/paper-40deg.toml")
         .replace(
@@ -866,6 +866,13 @@ fn a_piped_campaign_prints_progress_lines() {
         .replace("settle_s = 0.5", "settle_s = 0.0");
     assert!(text.contains("rotations = 0.1"));
     std::fs::write(&sc, text).unwrap();
+    sc
+}
+
+#[test]
+fn a_piped_campaign_prints_progress_lines() {
+    let dir = scratch("progress");
+    let sc = progress_scenario(&dir);
     let (code, out, err) = rollguard(&[
         "campaign",
         "--scenario",
@@ -895,6 +902,43 @@ fn a_piped_campaign_prints_progress_lines() {
         !err.contains('\r') && !err.contains('#'),
         "no bar off a terminal: {err}"
     );
+}
+
+/// Issue 13: on a terminal the campaign draws a bar with the rate and the
+/// time left (indicatif), and no progress lines. The terminal is a pty from
+/// util-linux's `script`.
+#[test]
+fn a_campaign_on_a_terminal_draws_a_bar_with_rate_and_time_left() {
+    if Command::new("script").arg("--version").output().is_err() {
+        eprintln!("skipped: no `script` (util-linux) to give the campaign a terminal");
+        return;
+    }
+    let dir = scratch("bar");
+    let sc = progress_scenario(&dir);
+    let cmd = format!(
+        "'{}' campaign --scenario '{}' --monitor off,brake --jobs 1 --out '{}'",
+        env!("CARGO_BIN_EXE_rollguard"),
+        sc.display(),
+        dir.join("out").display()
+    );
+    let out = Command::new("script")
+        .args(["-qec", &cmd, "/dev/null"])
+        .env("COLUMNS", "120")
+        .output()
+        .unwrap();
+    let tty = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{tty}");
+    assert!(
+        tty.contains("4/4 runs, ") && tty.contains(" runs/s, ") && tty.contains("s left"),
+        "the bar: {tty}"
+    );
+    assert!(tty.contains('#'), "the bar's fill: {tty}");
+    assert!(
+        !tty.contains("rollguard campaign: 4/4 runs ("),
+        "no progress lines on a terminal: {tty}"
+    );
+    assert!(dir.join("out/summary.json").exists());
+    std::fs::remove_dir_all(&dir).ok();
 }
 
 /// Issue 10.7: a bag is recognised by its MCAP magic, not its extension —
