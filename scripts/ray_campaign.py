@@ -103,7 +103,7 @@ def run_shard(k, n, rollguard, campaign_args, jobs, cwd, key, progress):
     with open(err_path, "wb") as err:
         proc = subprocess.Popen(argv, cwd=cwd, stdin=subprocess.DEVNULL,
                                 stdout=subprocess.DEVNULL, stderr=err,
-                                preexec_fn=die_with_parent)
+                                preexec_fn=die_with_parent())
         try:
             wait_reporting(proc, err_path, scratch, k, progress)
         finally:
@@ -122,21 +122,29 @@ def run_shard(k, n, rollguard, campaign_args, jobs, cwd, key, progress):
             files[name] = f.read()
     shutil.rmtree(scratch, ignore_errors=True)
     os.remove(err_path)
+    try:
+        os.rmdir(os.path.dirname(scratch))  # the campaign's folder, once empty
+    except OSError:
+        pass
     runs = files["runs.jsonl"].count(b"\n")
     progress.report.remote(k, runs, runs)
     return {"k": k, "node": node, "pid": os.getpid(), "files": files}
 
 
 def die_with_parent():
-    """In the child before exec: on Linux, SIGTERM when the Ray worker that
+    """A preexec_fn that makes the child get SIGTERM when the Ray worker that
     started it dies (a killed task, a lost node), so no shard runs on
-    orphaned."""
-    if sys.platform.startswith("linux"):
-        import ctypes
-        import signal
+    orphaned, beside its retry, into the same folder; None off Linux.
+    prctl is looked up here, in the parent: the child only calls it (no
+    import or dlopen between fork and exec in a threaded worker)."""
+    if not sys.platform.startswith("linux"):
+        return None
+    import ctypes
+    import signal
 
-        pr_set_pdeathsig = 1
-        ctypes.CDLL(None, use_errno=True).prctl(pr_set_pdeathsig, signal.SIGTERM)
+    prctl = ctypes.CDLL(None, use_errno=True).prctl
+    pr_set_pdeathsig, sigterm = 1, int(signal.SIGTERM)
+    return lambda: prctl(pr_set_pdeathsig, sigterm)
 
 
 def wait_reporting(proc, err_path, scratch, k, progress):
