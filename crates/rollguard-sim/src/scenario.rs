@@ -433,6 +433,69 @@ impl Scenario {
         Self::from_raw(path, raw)
     }
 
+    /// Scenario text with one `[monitor]` key set to a number, as `rollguard
+    /// campaign --sweep KEY=V1,V2,...` runs each value: the text's own table
+    /// with `key = value` put in (an integral value as a TOML integer, so
+    /// integer keys such as `limit_search_steps` take it), converted alone
+    /// first by the two stages every `[monitor]` table goes through
+    /// ([`RawMonitor`], then [`RawMonitor::into_settings`]) so that an unknown
+    /// key, a mistyped or an out-of-range value is refused naming `--sweep
+    /// key=value`, then the whole scenario as [`Scenario::parse`] would read
+    /// the text with that line in its `[monitor]` table.
+    pub fn parse_with_monitor_number(
+        path: &str,
+        text: &str,
+        key: &str,
+        value: f64,
+    ) -> Result<Self, ScenarioError> {
+        let parse_err = |path: &str, e: &dyn std::fmt::Display| ScenarioError::Parse {
+            path: path.into(),
+            message: rollguard_config::files::printable(&e.to_string()),
+        };
+        let mut table: toml::Table = toml::from_str(text).map_err(|e| parse_err(path, &e))?;
+        let monitor = table
+            .entry("monitor")
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        let toml::Value::Table(monitor) = monitor else {
+            return Err(ScenarioError::Parse {
+                path: path.into(),
+                message: format!("`monitor` must be a table, found a {}", monitor.type_str()),
+            });
+        };
+        // 2^53: every integer up to it is exactly an f64.
+        let integral = value.fract() == 0.0 && value.abs() <= 9_007_199_254_740_992.0;
+        monitor.insert(
+            key.to_string(),
+            if integral {
+                toml::Value::Integer(value as i64)
+            } else {
+                toml::Value::Float(value)
+            },
+        );
+        let source_name = format!("--sweep {key}={value}");
+        let config = |source| ScenarioError::Config {
+            path: path.into(),
+            source,
+        };
+        let raw_monitor: RawMonitor =
+            toml::Value::Table(monitor.clone())
+                .try_into()
+                .map_err(|e: toml::de::Error| {
+                    config(rollguard_config::ConfigError::Parse {
+                        source_name: source_name.clone(),
+                        message: format!(
+                            "{} (--sweep takes a numeric [monitor] key and numbers)",
+                            rollguard_config::files::printable(e.to_string().trim_end())
+                        ),
+                    })
+                })?;
+        raw_monitor.into_settings(&source_name).map_err(config)?;
+        let raw: RawScenario = toml::Value::Table(table)
+            .try_into()
+            .map_err(|e: toml::de::Error| parse_err(path, &e))?;
+        Self::from_raw(path, raw)
+    }
+
     /// The one validating conversion, and the expansion into trials.
     /// Relative platform paths (`name`, `monitor_platform`) are taken
     /// relative to the folder of `path`, the scenario file.
