@@ -303,6 +303,7 @@ enum Item {
     Points(Colour, Mark, Vec<(f64, f64)>),
     Bars(Colour, Vec<(f64, f64, f64)>),
     Bands(Colour, f64, Vec<(f64, f64, String)>),
+    Labels(Colour, Vec<(f64, f64, String)>),
 }
 
 /// One plot: title, axes, what is drawn, and its legend.
@@ -383,6 +384,20 @@ impl Panel {
             .collect();
         self.items
             .push((Item::Points(colour, mark, pts), label.to_string()));
+        self
+    }
+
+    /// A short text beside each point (x, y, text), up and to the right of
+    /// it, drawn over everything else (e.g. which setting a marker is);
+    /// never in the legend.
+    pub fn labels(&mut self, colour: Colour, labels: &[(f64, f64, String)]) -> &mut Self {
+        let labels = labels
+            .iter()
+            .filter(|(x, y, _)| x.is_finite() && y.is_finite())
+            .cloned()
+            .collect();
+        self.items
+            .push((Item::Labels(colour, labels), String::new()));
         self
     }
 
@@ -711,6 +726,20 @@ fn draw_panel(area: &Area<'_>, p: &Panel, legend_rows: u32) -> Result<(), PlotEr
             _ => {}
         }
     }
+    for (item, _) in &p.items {
+        if let Item::Labels(colour, labels) = item {
+            let rgb = colour.rgb();
+            let style = font(LABEL_PX - 2)
+                .color(&rgb)
+                .pos(Pos::new(HPos::Left, VPos::Bottom));
+            chart
+                .draw_series(labels.iter().map(|(x, y, text)| {
+                    EmptyElement::at((cx(*x), cy(*y)))
+                        + Text::new(text.clone(), (5, -4), style.clone())
+                }))
+                .map_err(draw_err)?;
+        }
+    }
     Ok(())
 }
 
@@ -773,6 +802,8 @@ fn draw_legend(area: &Area<'_>, p: &Panel, w_px: u32) -> Result<(), PlotError> {
                     colour.rgb().mix(*opacity).filled(),
                 ))
                 .map_err(draw_err)?,
+            // Never labelled, so never in the legend.
+            Item::Labels(..) => {}
         }
         area.draw_text(
             label,

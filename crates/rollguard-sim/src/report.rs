@@ -514,3 +514,86 @@ pub fn write_all(dir: &Path, files: &[(&str, String)]) -> std::io::Result<()> {
     }
     Ok(())
 }
+
+/// One point of a sweep's trade-off plot: one monitored mode at one swept
+/// value.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SweepPoint {
+    /// The mode.
+    pub mode: MonitorChoice,
+    /// The swept value as written on the plot (`0.7`).
+    pub label: String,
+    /// Distance kept against `off` (mean per trial where `off` survived),
+    /// a fraction; `None` when no such trial exists.
+    pub progress: Option<f64>,
+    /// Rollovers per run, a fraction.
+    pub rollover_rate: f64,
+    /// Its one-sided 95 % upper bound (Clopper–Pearson), a fraction.
+    pub rollover_rate_upper_95: f64,
+}
+
+/// `sweep.svg`: per monitored mode, the rollover rate (marker, with a bar
+/// up to its 95 % upper bound) against the progress kept, one point per
+/// swept value labelled with the value. Points without a progress (no
+/// trial where `off` survived) are left out.
+pub fn sweep_svg(key: &str, points: &[SweepPoint]) -> Result<String, PlotError> {
+    let shown: Vec<&SweepPoint> = points.iter().filter(|p| p.progress.is_some()).collect();
+    let xs = shown.iter().filter_map(|p| p.progress).map(|x| 100.0 * x);
+    let (x_lo, x_hi) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+        (a.min(x), b.max(x))
+    });
+    // Room on the right for the labels.
+    let (x_lo, x_hi) = if x_lo.is_finite() {
+        ((x_lo - 5.0).max(0.0), x_hi + 5.0)
+    } else {
+        (0.0, 100.0)
+    };
+    let y_hi = shown
+        .iter()
+        .map(|p| 100.0 * p.rollover_rate_upper_95)
+        .fold(1.0_f64, f64::max)
+        * 1.15;
+    let mut p = Panel::new(
+        &format!("rollover rate against progress kept, sweeping {key}"),
+        Axis::new("distance kept against off, %", x_lo, x_hi),
+        Axis::new("rollovers per run, % (bar: 95 % upper bound)", 0.0, y_hi),
+    );
+    let mut modes: Vec<MonitorChoice> = Vec::new();
+    for s in &shown {
+        if !modes.contains(&s.mode) {
+            modes.push(s.mode);
+        }
+    }
+    let at = |s: &SweepPoint| {
+        (
+            100.0 * s.progress.unwrap_or(f64::NAN),
+            100.0 * s.rollover_rate,
+        )
+    };
+    for m in modes {
+        let colour = mode_colour(m);
+        let of_mode: Vec<&SweepPoint> = shown.iter().copied().filter(|s| s.mode == m).collect();
+        let bounds: Vec<Vec<(f64, f64)>> = of_mode
+            .iter()
+            .map(|s| {
+                let (x, y) = at(s);
+                vec![(x, y), (x, 100.0 * s.rollover_rate_upper_95)]
+            })
+            .collect();
+        p.line_segments("", LineStyle::solid(colour).width(1), bounds);
+        let pts: Vec<(f64, f64)> = of_mode.iter().map(|s| at(s)).collect();
+        p.line("", LineStyle::dashed(colour).width(1), &pts);
+        p.points(m.as_str(), colour, Mark::Circle, &pts);
+        let labels: Vec<(f64, f64, String)> = of_mode
+            .iter()
+            .map(|s| {
+                let (x, y) = at(s);
+                (x, y, s.label.clone())
+            })
+            .collect();
+        p.labels(colour, &labels);
+    }
+    let mut fig = Figure::new(1, (640, 440));
+    fig.push(p);
+    fig.to_svg()
+}
