@@ -32,6 +32,7 @@ USAGE:
     rollguard campaign [--scenario FILE] [--monitor off,paper,brake,limit] [--trials N]
                        [--jobs N] [--out DIR] [--json]
                        [--counterfactual] [--counterfactual-horizon-s S] [--shard K/N]
+                       [--sweep KEY=V1,V2,...]
     rollguard campaign merge PART_DIR... [--out DIR] [--json]
 
 OPTIONS:
@@ -57,6 +58,17 @@ OPTIONS:
                       out/<scenario name>/part-K-of-N/]; a finished shard in --out is
                       skipped, an unfinished one resumed (each finished run is
                       appended to runs.journal.jsonl as it ends)
+    --sweep KEY=V1,V2,...
+                      run the campaign at each value of one numeric [monitor] setting
+                      (rho_max, release_hold_s, load_observer_tau_s, ... by its name in
+                      the file, checked as the scenario's [monitor] table is); off runs
+                      once, the reference for every value; writes summary.json (a
+                      `sweep` table: per value and mode the rollover rate and its 95 %
+                      bound, progress and waypoints kept against off, the intervening
+                      fraction, with --counterfactual the needless onsets per minute)
+                      and sweep.svg into --out, and each value's summary.json and
+                      runs.csv into --out/KEY=VALUE/; --monitor must include off; not
+                      with --shard
     -h, --help        print this help
 
 `campaign merge` checks that the partials are every shard 1..N of one campaign
@@ -102,7 +114,7 @@ fn duration_text(s: f64) -> String {
 /// the total, rate, time left); on anything else (a pipe, a file, CI) a line
 /// at most every [`PROGRESS_LINE_EVERY_S`] and at every
 /// [`PROGRESS_LINE_FRACTION`] of the runs, and at the end.
-struct Progress {
+pub(crate) struct Progress {
     /// The terminal's bar; `None` off a terminal.
     bar: Option<indicatif::ProgressBar>,
     started: std::time::Instant,
@@ -115,7 +127,7 @@ const BAR_TEMPLATE: &str = "{elapsed_precise} [{bar:40}] {pos}/{len} runs, {rate
 
 impl Progress {
     /// Progress for `total` runs; a bar if `tty`.
-    fn new(tty: bool, total: usize) -> Self {
+    pub(crate) fn new(tty: bool, total: usize) -> Self {
         let bar = tty.then(|| {
             let bar = indicatif::ProgressBar::new(total as u64);
             // The template is a constant: it parses, or the bar falls back
@@ -139,7 +151,7 @@ impl Progress {
         }
     }
 
-    fn update(&self, done: usize, total: usize) {
+    pub(crate) fn update(&self, done: usize, total: usize) {
         if let Some(bar) = &self.bar {
             bar.set_length(total as u64);
             // Worker threads report out of order: never step back.
@@ -156,7 +168,7 @@ impl Progress {
 
     /// Ends the bar (if any) before anything else is printed: its ticker
     /// would otherwise redraw over the tables.
-    fn finish(&self) {
+    pub(crate) fn finish(&self) {
         if let Some(bar) = &self.bar {
             bar.finish();
         }
@@ -285,6 +297,7 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
         false,
     );
     let (mut counterfactual, mut horizon_s, mut shard_spec) = (false, None, None);
+    let mut sweep = None;
     while let Some(opt) = args::next(&mut p)? {
         let name = args::long_name(&opt)?;
         match name.as_str() {
@@ -294,6 +307,7 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
                 shard_spec = Some(ShardSpec::parse(&s).map_err(|e| UsageError(e.to_string()))?);
             }
             "counterfactual" => counterfactual = true,
+            "sweep" => sweep = Some(crate::sweep::Sweep::parse(&args::string(&mut p, "sweep")?)?),
             "counterfactual-horizon-s" => {
                 let h = args::number(&mut p, "counterfactual-horizon-s")?;
                 if !(h > 0.0 && h <= MAX_COUNTERFACTUAL_HORIZON_S) {
@@ -330,6 +344,27 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
     let mut inputs = Inputs::default();
     if let Some(p) = &scenario_path {
         inputs.add(p);
+    }
+    if let Some(sweep) = &sweep {
+        if shard_spec.is_some() {
+            return Err(UsageError(
+                "--sweep cannot be combined with --shard: run each value as its own sharded \
+                 campaign (a copy of the scenario with the value in its [monitor] table)"
+                    .into(),
+            )
+            .into());
+        }
+        let out =
+            out.unwrap_or_else(|| PathBuf::from("out").join(format!("{}-sweep", scenario.name)));
+        let plan = crate::sweep::Plan {
+            base: &scenario,
+            source: &source,
+            text: &text,
+            trials,
+            modes: &modes,
+            jobs,
+        };
+        return crate::sweep::run(&plan, sweep, &inputs, &out, as_json);
     }
     if let Some(spec) = shard_spec {
         let out = out.unwrap_or_else(|| {

@@ -17,6 +17,7 @@ mod outputs;
 mod replay;
 mod settings_args;
 mod simcheck;
+mod sweep;
 
 use std::process::ExitCode;
 
