@@ -570,6 +570,10 @@ pub fn sweep_svg(key: &str, points: &[SweepPoint]) -> Result<String, PlotError> 
             100.0 * s.rollover_rate,
         )
     };
+    // About one label's width and height in data units (the plot area is
+    // about 560 × 330 px of the 640 × 440 figure).
+    let (label_dx, label_dy) = ((x_hi - x_lo) * 30.0 / 560.0, y_hi * 14.0 / 330.0);
+    let mut placed: Vec<(f64, f64)> = Vec::new();
     for m in modes {
         let colour = mode_colour(m);
         let of_mode: Vec<&SweepPoint> = shown.iter().copied().filter(|s| s.mode == m).collect();
@@ -584,13 +588,18 @@ pub fn sweep_svg(key: &str, points: &[SweepPoint]) -> Result<String, PlotError> 
         let pts: Vec<(f64, f64)> = of_mode.iter().map(|s| at(s)).collect();
         p.line("", LineStyle::dashed(colour).width(1), &pts);
         p.points(m.as_str(), colour, Mark::Circle, &pts);
-        let labels: Vec<(f64, f64, String)> = of_mode
-            .iter()
-            .map(|s| {
-                let (x, y) = at(s);
-                (x, y, s.label.clone())
-            })
-            .collect();
+        let mut labels: Vec<(f64, f64, String)> = Vec::new();
+        for s in &of_mode {
+            let (x, y) = at(s);
+            // Points that (nearly) coincide, in this mode or one drawn
+            // before, stack their labels upward instead of overwriting.
+            let near = placed
+                .iter()
+                .filter(|(px, py)| (px - x).abs() < label_dx && (py - y).abs() < label_dy)
+                .count();
+            placed.push((x, y));
+            labels.push((x, y + near as f64 * label_dy, s.label.clone()));
+        }
         p.labels(colour, &labels);
     }
     let mut fig = Figure::new(1, (640, 440));
