@@ -5,27 +5,7 @@
 //! saying so, where they are absent.
 
 mod common;
-use common::{json, rollguard};
-
-use std::path::PathBuf;
-
-/// The path of a shared Husky log, if it is on this machine.
-fn husky_log(name: &str) -> Option<String> {
-    let dir = match std::env::var_os("ROLLGUARD_SHARED_DATA") {
-        Some(d) => PathBuf::from(d),
-        None => PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data"),
-    };
-    let p = dir.join("husky-drive").join(name);
-    if p.exists() {
-        Some(p.display().to_string())
-    } else {
-        eprintln!(
-            "SKIPPED: {} not found (the shared Husky data is absent on this machine; set ROLLGUARD_SHARED_DATA to its data folder)",
-            p.display()
-        );
-        None
-    }
-}
+use common::{husky_log, json, rollguard};
 
 fn close(j: &serde_json::Value, want: f64, tol: f64) {
     let x = j.as_f64().unwrap_or(f64::NAN);

@@ -4,40 +4,20 @@
 //! (Issue 16, item 7.)
 
 mod common;
-use common::rollguard;
+use common::{husky_log, read, rollguard, tiny};
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use rollguard_plot::inspect::{axis_ticks, count_text, round_ticks, texts};
+
+/// The paper scenario's own seed (scenarios/paper-40deg.toml).
+const PAPER_SEED: u64 = 2023;
 
 fn scratch(tag: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("rg-figures-{tag}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
-}
-
-fn read(p: &Path) -> String {
-    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
-}
-
-/// The paper's Husky on 40°, (1 m/s, 2 rad/s) for three quarters of a
-/// rotation, 2 trials: the unmonitored run rolls in trial 1.
-fn tiny() -> String {
-    let paper = include_str!("../../../scenarios/paper-40deg.toml");
-    let mut out = String::new();
-    for line in paper.lines() {
-        let line = match line {
-            l if l.starts_with("name = \"paper-40deg\"") => "name = \"tiny\"".to_string(),
-            l if l.starts_with("commands = ") => "commands = [[1.0, 2.0]]".to_string(),
-            l if l.starts_with("trials_per_command = ") => "trials_per_command = 2".to_string(),
-            l if l.starts_with("rotations = ") => "rotations = 0.75".to_string(),
-            l => l.to_string(),
-        };
-        out.push_str(&line);
-        out.push('\n');
-    }
-    out
 }
 
 /// Every numeric axis of `svg` has round ticks (steps of 1, 2 or 5 ×
@@ -76,7 +56,7 @@ fn assert_readable(name: &str, svg: &str, axes: usize) {
 fn campaign_figures_draw_rho_max_and_mark_each_rollover_once_on_round_ticks() {
     let d = scratch("campaign");
     let sc = d.join("tiny.toml");
-    std::fs::write(&sc, tiny()).unwrap();
+    std::fs::write(&sc, tiny(PAPER_SEED)).unwrap();
     let out = d.join("out");
     let (code, _, err) = rollguard(&[
         "campaign",
@@ -123,7 +103,7 @@ fn campaign_figures_draw_rho_max_and_mark_each_rollover_once_on_round_ticks() {
 fn the_replay_plot_shows_speed_and_turn_rate_proposed_output_and_measured() {
     let d = scratch("replay");
     let sc = d.join("tiny.toml");
-    std::fs::write(&sc, tiny()).unwrap();
+    std::fs::write(&sc, tiny(PAPER_SEED)).unwrap();
     let bag = d.join("t1.mcap");
     let (code, _, err) = rollguard(&[
         "sim",
@@ -161,24 +141,6 @@ fn the_replay_plot_shows_speed_and_turn_rate_proposed_output_and_measured() {
     }
     assert_readable("index.svg", &svg, 6);
     std::fs::remove_dir_all(&d).ok();
-}
-
-/// The path of a shared Husky log, if it is on this machine.
-fn husky_log(name: &str) -> Option<String> {
-    let dir = match std::env::var_os("ROLLGUARD_SHARED_DATA") {
-        Some(d) => PathBuf::from(d),
-        None => PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data"),
-    };
-    let p = dir.join("husky-drive").join(name);
-    if p.exists() {
-        Some(p.display().to_string())
-    } else {
-        eprintln!(
-            "SKIPPED: {} not found (the shared Husky data is absent on this machine; set ROLLGUARD_SHARED_DATA to its data folder)",
-            p.display()
-        );
-        None
-    }
 }
 
 #[test]

@@ -2,7 +2,7 @@
 //! user does and reading its JSON.
 #![allow(dead_code)]
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use serde_json::Value;
@@ -76,4 +76,22 @@ pub fn untimed_csv(dir: &Path) -> Vec<Vec<String>> {
             f
         })
         .collect()
+}
+
+/// The path of a shared Husky log, if it is on this machine.
+pub fn husky_log(name: &str) -> Option<String> {
+    let dir = match std::env::var_os("ROLLGUARD_SHARED_DATA") {
+        Some(d) => PathBuf::from(d),
+        None => PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data"),
+    };
+    let p = dir.join("husky-drive").join(name);
+    if p.exists() {
+        Some(p.display().to_string())
+    } else {
+        eprintln!(
+            "SKIPPED: {} not found (the shared Husky data is absent on this machine; set ROLLGUARD_SHARED_DATA to its data folder)",
+            p.display()
+        );
+        None
+    }
 }
