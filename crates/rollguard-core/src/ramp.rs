@@ -199,7 +199,8 @@ impl Ramps {
     pub fn drive_under_cg(&self, cmd_v_mps: f64) -> Option<Twist> {
         let v = self.start.v_mps;
         // (the end-safe deceleration of the motion, the end-safe rate of
-        // speeding up in its direction)
+        // speeding up in its direction; both already capped at the
+        // platform's acceleration limit by `Ramps::new`)
         let (brake_room, speed_up) = if v > 0.0 {
             (self.decel_mps2, self.accel_mps2)
         } else if v < 0.0 {
@@ -212,11 +213,7 @@ impl Ramps {
             return None;
         }
         Some(Twist {
-            v_mps: approach(
-                v,
-                cmd_v_mps,
-                speed_up.min(self.accel_max_mps2) * self.start.dt_s,
-            ),
+            v_mps: approach(v, cmd_v_mps, speed_up * self.start.dt_s),
             w_radps: 0.0,
         })
     }
