@@ -558,6 +558,19 @@ fn a_top_box_jackal_may_not_spin_in_place_past_its_yaw_energy_margin() {
     assert_eq!(d.action, Action::Pass, "{d:?}");
 }
 
+/// A Husky monitor in `mode` whose terrain guarantees friction `mu`.
+fn husky_on_grip(mode: Mode, mu: f64) -> Monitor {
+    Monitor::new(
+        presets::husky(),
+        Settings {
+            mode,
+            terrain_friction: mu,
+            ..Settings::default()
+        },
+    )
+    .unwrap()
+}
+
 /// Regression (paper-40deg at four rotations, trial 75, brake mode; the
 /// unmonitored run survived): the brake cut a 2 rad/s turn on 40°, the nose
 /// swung downhill and a jolt pitched the chassis over its front axle. The
@@ -569,15 +582,7 @@ fn a_top_box_jackal_may_not_spin_in_place_past_its_yaw_energy_margin() {
 #[test]
 fn a_husky_pitching_over_its_front_axle_is_driven_under_its_cg_not_braked() {
     for mode in [Mode::Brake, Mode::Limit] {
-        let mut m = Monitor::new(
-            presets::husky(),
-            Settings {
-                mode,
-                terrain_friction: 1.5,
-                ..Settings::default()
-            },
-        )
-        .unwrap();
+        let mut m = husky_on_grip(mode, 1.5);
         let s = state(50.0, 0.0, 0.6, 0.0, 0.0);
         let d = m.step(0.0, &s, Twist::new(1.0, 2.0));
         // One 20-ms step at the 3 m/s² limit (the rear allows more):
@@ -587,15 +592,7 @@ fn a_husky_pitching_over_its_front_axle_is_driven_under_its_cg_not_braked() {
         assert!((d.output.v_mps - 0.66).abs() < 1e-9, "{:?}", d.output);
         assert_eq!(d.output.w_radps, 0.0);
         // Asked to stop, it stops (at the crawl: nothing better is allowed).
-        let mut m = Monitor::new(
-            presets::husky(),
-            Settings {
-                mode,
-                terrain_friction: 1.5,
-                ..Settings::default()
-            },
-        )
-        .unwrap();
+        let mut m = husky_on_grip(mode, 1.5);
         let d = m.step(0.0, &s, Twist::ZERO);
         assert_ne!(d.reason, Reason::DriveUnderCg);
         assert!(
@@ -617,17 +614,7 @@ fn a_husky_pitching_over_its_front_axle_is_driven_under_its_cg_not_braked() {
 #[test]
 fn in_an_unsafe_state_a_turn_that_lowers_the_risk_passes_and_one_that_raises_it_is_braked() {
     for mode in [Mode::Brake, Mode::Limit] {
-        let mk = || {
-            Monitor::new(
-                presets::husky(),
-                Settings {
-                    mode,
-                    terrain_friction: 1.5,
-                    ..Settings::default()
-                },
-            )
-            .unwrap()
-        };
+        let mk = || husky_on_grip(mode, 1.5);
         let s = |t| state(48.0, 10.0, 0.0, 0.0, t);
         let mut m = mk();
         let away = m.step(0.0, &s(0.0), Twist::new(0.0, 0.5));
@@ -659,14 +646,7 @@ fn in_an_unsafe_state_a_turn_that_lowers_the_risk_passes_and_one_that_raises_it_
 #[test]
 fn past_the_friction_limit_no_command_passes_as_risk_lowering() {
     for mode in [Mode::Brake, Mode::Limit] {
-        let mut m = Monitor::new(
-            presets::husky(),
-            Settings {
-                mode,
-                ..Settings::default()
-            },
-        )
-        .unwrap();
+        let mut m = husky_on_grip(mode, Settings::default().terrain_friction);
         let d = m.step(
             0.0,
             &state(46.0, 30.0, 0.35, 0.0, 0.0),
