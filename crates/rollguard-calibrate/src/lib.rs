@@ -13,4 +13,5 @@ pub mod fit;
 pub mod log;
 pub mod pipeline;
 pub mod report;
+pub mod saturation;
 pub mod savgol;

@@ -22,6 +22,10 @@ pub struct Options {
     pub speed_window: usize,
     /// Transient dropped at the start of each step, s.
     pub skip_s: f64,
+    /// Also drop each step's start until its wheels settle, within this
+    /// plus 10 % of the settled wheel-speed difference, m/s
+    /// ([`crate::fit::Transient`]); None: `skip_s` only.
+    pub settle_tolerance_mps: Option<f64>,
     /// Per-step error statistic: 1 = the paper's maximum, else a quantile.
     pub quantile: f64,
     /// Multiplier on the fitted envelope.
@@ -41,6 +45,7 @@ impl Default for Options {
             window: 7,
             speed_window: 21,
             skip_s: 1.0,
+            settle_tolerance_mps: Some(0.05),
             quantile: 1.0,
             safety_factor: 1.0,
             fit_multiplier: true,
@@ -218,7 +223,10 @@ pub fn log_steps(rows: &[Row], opt: &Options) -> Result<Vec<Step>, SavGolError> 
         opt.wheel_radius_m,
         opt.window,
         opt.speed_window,
-        opt.skip_s,
+        crate::fit::Transient {
+            skip_s: opt.skip_s,
+            settle_tolerance_mps: opt.settle_tolerance_mps,
+        },
     )
 }
 
@@ -534,12 +542,12 @@ pub fn fitted_platform_text(base_text: &str, c: &Calibration, provenance: &str) 
     for line in base_text.lines() {
         let key = line.split('=').next().unwrap_or("").trim();
         let replaced = match key {
-            "beta_m" => Some(format!("beta_m = {:.6}  # fitted from the log, m", c.beta_m)),
+            "beta_m" => Some(format!("beta_m = {:?}  # fitted from the log, m", c.beta_m)),
             "controller_track_multiplier" => c.controller_track_multiplier.map(|m| {
-                format!("controller_track_multiplier = {m:.6}  # fitted: realised/commanded turn rate x beta / track")
+                format!("controller_track_multiplier = {m:?}  # fitted: realised/commanded turn rate x beta / track")
             }),
             "turn_rate_vs_w" => Some(format!(
-                "turn_rate_vs_w = [{:.6}, {:.6}, {:.6}]  # fitted envelope, rad/s",
+                "turn_rate_vs_w = [{:?}, {:?}, {:?}]  # fitted envelope, rad/s (written exactly: a bound the fit touches must not round below a step)",
                 e[0], e[1], e[2]
             )),
             "turn_rate_vs_v" => Some(
@@ -547,7 +555,7 @@ pub fn fitted_platform_text(base_text: &str, c: &Calibration, provenance: &str) 
                     .to_string(),
             ),
             "speed_vs_v" if c.speed_envelope_used => Some(format!(
-                "speed_vs_v = [{:.6}, {:.6}, {:.6}]  # fitted envelope, m/s",
+                "speed_vs_v = [{:?}, {:?}, {:?}]  # fitted envelope, m/s (written exactly)",
                 sv[0], sv[1], sv[2]
             )),
             "speed_vs_w" if c.speed_envelope_used => Some(

@@ -8,6 +8,9 @@ use rollguard_calibrate::log::{read_bag_topics, read_csv, BagTopics, ColumnMap, 
 use rollguard_calibrate::pipeline::{
     calibrate_logs, fitted_platform_text, log_steps, LogSteps, Options,
 };
+use rollguard_calibrate::saturation::{
+    apply as apply_saturation, fit_turn_saturation, TurnSaturation,
+};
 use serde_json::json;
 
 use crate::args;
@@ -24,9 +27,9 @@ rollguard calibrate — fit a platform file's beta and error envelope from logs
 USAGE:
     rollguard calibrate LOG.csv|BAG.mcap... [--platform BASE] [--preset drive] [--out fitted.toml]
                         [--report DIR] [--quantile Q] [--safety-factor K] [--wheel-radius-m R]
-                        [--log-track-m B] [--json]
+                        [--log-track-m B] [--no-log-saturation] [--json]
     rollguard calibrate --check PLATFORM LOG.csv|BAG.mcap... [--report DIR] [--wheel-radius-m R]
-                        [--log-track-m B] [--json]
+                        [--log-track-m B] [--no-log-saturation] [--json]
     bags also: [--config NODE.toml] [--cmd-topic T] [--wheels-topic T] [--truth-topic T]
 
 OPTIONS:
@@ -45,6 +48,8 @@ OPTIONS:
                          platform's own controller (T_c = track_m x controller_track_multiplier),
                          and the multiplier is the file's, not fitted [default: the log was
                          recorded through the platform's own controller]
+    --no-log-saturation  do not saturate a --log-track-m log's commands at the wheel-speed
+                         plateau its wheels show (see SATURATION)
     --check PLATFORM     fit nothing: score PLATFORM (a preset or a file) as written, its model,
                          beta, multiplier and error bounds, on the logs (see CHECK)
     --json               print the fit (or the check) as JSON
@@ -62,6 +67,15 @@ truth does not see the robot turn (its beta fit is implausible: the wheels
 turned in the air) is kept out of the beta, multiplier and envelope fits,
 with a message; there is no powertrain fit yet, so it is unused. If no log
 sees the turning, the fit runs on all of them and says nothing was fitted.
+
+SATURATION: a controller that caps the wheel-speed difference turns every
+command beyond the cap into the same turn rate. Where at least 3 steps of a
+log settle on one level of |u_R - u_L| (within 10 %) below what they asked
+for (by 15 % or more) and no step settles above it, that level is the log's
+plateau: in a log recorded through another controller (--log-track-m) its
+commands are saturated there before the model is fitted or checked (the
+Norlab DRIVE Husky logs cap it near 0.56 m/s, even with the wheels in the
+air); in a log of the platform's own controller it is only reported.
 
 CHECK: per log and over all logs whose truth sees the turning: point
 coverage (points with |w_meas - w_model| <= the file's turn-rate bound),
@@ -172,6 +186,38 @@ pub(crate) fn truth_note(name: &str, t: Option<Truth>) -> Option<String> {
             "  {name}: turn-rate truth is the IMU gyro, bias {bias_radps:+.5} rad/s removed (mean of {rest_samples} samples at rest); no speed truth"
         )),
     }
+}
+
+/// A log's turn saturation as JSON (null where none was found).
+pub(crate) fn saturation_json(s: Option<&LogSaturation>) -> serde_json::Value {
+    s.map_or(serde_json::Value::Null, |s| {
+        json!({
+            "wheel_difference_max_mps": num(s.found.wheel_difference_max_mps),
+            "spread_mps": num(s.found.spread_mps),
+            "saturated_steps": s.found.saturated_steps,
+            "steps": s.found.steps,
+            "platform_w_max_radps": num(s.platform_w_max_radps),
+            "applied": s.applied,
+        })
+    })
+}
+
+/// One line on a log's turn saturation for the text output.
+pub(crate) fn saturation_note(name: &str, s: &LogSaturation) -> String {
+    let f = &s.found;
+    let what = if s.applied {
+        "its commands are saturated there, as its controller did (--no-log-saturation: do not)"
+    } else {
+        "reported only: if this is the platform's own controller, say so in its file (limits.w_max_radps)"
+    };
+    format!(
+        "  {name}: the wheels saturate at |u_R - u_L| = {:.3} m/s ({} of {} steps, within {:.3} m/s), a platform command of {:.3} rad/s;\n        {what}",
+        f.wheel_difference_max_mps,
+        f.saturated_steps,
+        f.steps,
+        f.spread_mps,
+        s.platform_w_max_radps
+    )
 }
 
 /// Reads every log, maps its commands onto `platform`'s controller where
@@ -360,11 +406,35 @@ fn leave_one_log_out(
     Some(out)
 }
 
+/// A wheel-speed plateau found in a log, and whether its steps' commands
+/// were saturated at it.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct LogSaturation {
+    pub found: TurnSaturation,
+    /// Its commands saturated at the plateau: the log was recorded through
+    /// another controller (`--log-track-m`) and `--no-log-saturation` was
+    /// not given. Else it is only reported: a log of the platform's own
+    /// controller shows what that controller does, which the platform file
+    /// must say.
+    pub applied: bool,
+    /// The plateau as a command of the platform's controller, rad/s.
+    pub platform_w_max_radps: f64,
+}
+
 /// Cuts a read log into steps; a log without a single step is bad input.
-fn cut(log: &ReadLog, opt: &Options) -> Result<LogSteps> {
+/// Where the wheels show a turn saturation ([`fit_turn_saturation`]) in a
+/// log recorded through another controller, its commands are saturated at
+/// it (unless `saturate` is false) and it is returned.
+fn cut(
+    log: &ReadLog,
+    opt: &Options,
+    platform: &rollguard_core::Platform,
+    saturate: bool,
+) -> Result<(LogSteps, Option<LogSaturation>)> {
     let mut o = *opt;
     o.wheel_radius_m = log.wheel_radius_m;
-    let steps = log_steps(&log.rows, &o).map_err(|e| UsageError(format!("{}: {e}", log.name)))?;
+    let mut steps =
+        log_steps(&log.rows, &o).map_err(|e| UsageError(format!("{}: {e}", log.name)))?;
     if steps.is_empty() {
         return Err(UsageError(format!(
             "{}: no constant-command step with enough ground-truth poses (expected rows with a step number and at least {} fresh poses each; found {} rows)",
@@ -374,10 +444,24 @@ fn cut(log: &ReadLog, opt: &Options) -> Result<LogSteps> {
         ))
         .into());
     }
-    Ok(LogSteps {
-        name: log.name.clone(),
-        steps,
-    })
+    // The commands are in the platform controller's space: it turns w into
+    // a wheel difference of w x T_c.
+    let track_c = platform.geometry.track_m * platform.kinematics.controller_track_multiplier;
+    let sat = fit_turn_saturation(&steps, track_c).map(|found| LogSaturation {
+        found,
+        applied: saturate && log.turn_command_scale.is_some(),
+        platform_w_max_radps: found.turn_command_max_radps(track_c),
+    });
+    if let Some(s) = sat.filter(|s| s.applied) {
+        apply_saturation(&mut steps, &s.found, track_c);
+    }
+    Ok((
+        LogSteps {
+            name: log.name.clone(),
+            steps,
+        },
+        sat,
+    ))
 }
 
 /// Runs the subcommand.
@@ -392,6 +476,7 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
     let mut report: Option<PathBuf> = None;
     let mut topic_flags: [Option<String>; 3] = [None, None, None];
     let mut node_config: Option<PathBuf> = None;
+    let mut saturate = true;
     while let Some(o) = args::next(&mut p)? {
         if let args::Opt::Value(v) = &o {
             logs.push(PathBuf::from(v));
@@ -430,6 +515,7 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
             "wheels-topic" => topic_flags[1] = Some(args::string(&mut p, "wheels-topic")?),
             "truth-topic" => topic_flags[2] = Some(args::string(&mut p, "truth-topic")?),
             "config" => node_config = Some(PathBuf::from(p.value()?)),
+            "no-log-saturation" => saturate = false,
             "json" => as_json = true,
             "help" => {
                 print!("{HELP}");
@@ -452,7 +538,18 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
             ))
             .into());
         }
-        return check::run(&file, &logs, &radius, &log_track, &topics, report, as_json);
+        return check::run(
+            &file,
+            &logs,
+            &check::LogMapping {
+                radius: &radius,
+                log_track: &log_track,
+                topics: &topics,
+                saturate,
+            },
+            report,
+            as_json,
+        );
     }
     let platform = platform.unwrap_or_else(|| "husky".to_string());
     opt.fit_multiplier = log_track.0.is_empty();
@@ -469,10 +566,12 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
     let started = std::time::Instant::now();
     let read = read_logs(&logs, &radius, &log_track, &topics, &base.platform)?;
     let row_count: usize = read.iter().map(|l| l.rows.len()).sum();
-    let cut_logs = read
+    let (cut_logs, saturation): (Vec<LogSteps>, Vec<Option<LogSaturation>>) = read
         .iter()
-        .map(|l| cut(l, &opt))
-        .collect::<Result<Vec<_>>>()?;
+        .map(|l| cut(l, &opt, &base.platform, saturate))
+        .collect::<Result<Vec<_>>>()?
+        .into_iter()
+        .unzip();
     let fit =
         calibrate_logs(&cut_logs, &base.platform, &opt).map_err(|e| UsageError(e.to_string()))?;
     let c = &fit.calibration;
@@ -576,11 +675,12 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
             "log": n,
             "reason": format!("its ground truth does not see the robot turn ({}); no powertrain fit exists that it could feed, so it is unused", blind_note(n)),
         })).collect::<Vec<_>>(),
-        "command_mapping": read.iter().map(|l| json!({
+        "command_mapping": read.iter().zip(&saturation).map(|(l, s)| json!({
             "log": l.name,
             "wheel_radius_m": l.wheel_radius_m,
             "turn_command_scale": l.turn_command_scale.map(num),
             "truth": truth_json(l.truth),
+            "turn_saturation": saturation_json(s.as_ref()),
         })).collect::<Vec<_>>(),
         "controller_track_multiplier_fitted": opt.fit_multiplier,
         "rows": row_count,
@@ -666,6 +766,11 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
             l.turn_command_scale.unwrap_or(1.0),
             base.platform.kinematics.controller_track_multiplier
         );
+    }
+    for (l, s) in read.iter().zip(&saturation) {
+        if let Some(s) = s {
+            println!("{}", saturation_note(&l.name, s));
+        }
     }
     if !c.beta_fitted {
         println!(

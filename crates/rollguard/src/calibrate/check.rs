@@ -8,7 +8,9 @@ use rollguard_calibrate::check::{check, CheckScore};
 use rollguard_calibrate::pipeline::{truth_sight, LogSteps, Options, TruthSight};
 use serde_json::{json, Value};
 
-use super::{check_inputs, cut, read_logs, truth_json, truth_note, PerLog};
+use super::{
+    check_inputs, cut, read_logs, saturation_json, saturation_note, truth_json, truth_note, PerLog,
+};
 use crate::output::num;
 use crate::outputs::{self, Inputs, Outputs};
 use rollguard_calibrate::log::BagTopics;
@@ -69,13 +71,20 @@ fn blind_reason(s: &TruthSight) -> String {
     }
 }
 
+/// How the logs' commands map onto the platform's controller.
+pub(super) struct LogMapping<'a> {
+    pub radius: &'a PerLog,
+    pub log_track: &'a PerLog,
+    pub topics: &'a BagTopics,
+    /// Saturate a mapped log's commands at its wheels' plateau.
+    pub saturate: bool,
+}
+
 /// Runs `--check`.
 pub(super) fn run(
     file: &str,
     logs: &[PathBuf],
-    radius: &PerLog,
-    log_track: &PerLog,
-    topics: &BagTopics,
+    mapping: &LogMapping,
     report: Option<PathBuf>,
     as_json: bool,
 ) -> Result<()> {
@@ -88,11 +97,19 @@ pub(super) fn run(
         outputs::prepare_dir(&inputs, "--report", dir, &REPORT_FILES)?;
     }
     let opt = Options::default();
-    let read = read_logs(logs, radius, log_track, topics, platform)?;
-    let cut_logs: Vec<LogSteps> = read
+    let read = read_logs(
+        logs,
+        mapping.radius,
+        mapping.log_track,
+        mapping.topics,
+        platform,
+    )?;
+    let (cut_logs, saturation): (Vec<LogSteps>, Vec<_>) = read
         .iter()
-        .map(|l| cut(l, &opt))
-        .collect::<Result<Vec<_>>>()?;
+        .map(|l| cut(l, &opt, platform, mapping.saturate))
+        .collect::<Result<Vec<_>>>()?
+        .into_iter()
+        .unzip();
     let track = platform.geometry.track_m;
     let per_log: Vec<(&LogSteps, TruthSight, CheckScore)> = cut_logs
         .iter()
@@ -114,8 +131,9 @@ pub(super) fn run(
         "controller_track_multiplier": num(platform.kinematics.controller_track_multiplier),
         "turn_rate_vs_w": q(eb.turn_rate_vs_w),
         "turn_rate_vs_v": q(eb.turn_rate_vs_v),
-        "logs": per_log.iter().zip(&read).map(|((l, s, c), r)| {
+        "logs": per_log.iter().zip(&read).zip(&saturation).map(|(((l, s, c), r), sat)| {
             let mut j = score_json(c);
+            j["turn_saturation"] = saturation_json(sat.as_ref());
             j["log"] = json!(l.name);
             j["wheel_radius_m"] = json!(r.wheel_radius_m);
             j["turn_command_scale"] = r.turn_command_scale.map_or(Value::Null, num);
@@ -181,6 +199,11 @@ pub(super) fn run(
             r.name,
             r.turn_command_scale.unwrap_or(1.0)
         );
+    }
+    for (r, sat) in read.iter().zip(&saturation) {
+        if let Some(sat) = sat {
+            println!("{}", saturation_note(&r.name, sat));
+        }
     }
     println!(
         "\n  {:<28} {:>5} {:>6}  {:>7} {:>8} {:>7} {:>6} {:>7}  {:>6} {:>6} {:>6}  {:>6}",
