@@ -12,5 +12,6 @@ pub mod check;
 pub mod fit;
 pub mod log;
 pub mod pipeline;
+pub mod powertrain;
 pub mod report;
 pub mod savgol;
