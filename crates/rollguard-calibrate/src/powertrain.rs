@@ -158,10 +158,12 @@ pub struct ModeFit {
     pub resolved_steps: usize,
     /// Median rise slope over the resolved rises, m/s².
     pub accel_median_mps2: f64,
-    /// Largest resolved rise slope, m/s².
-    pub accel_max_mps2: f64,
-    /// Smallest resolved slope of a step toward zero (a braking step), m/s².
-    pub brake_min_mps2: f64,
+    /// 90th percentile of the resolved rise slopes, m/s² (a percentile, as
+    /// a two-sample line can be thrown by one late row).
+    pub accel_p90_mps2: f64,
+    /// 10th percentile of the resolved slopes of steps of at least
+    /// [`BRAKE_CHANGE_MPS`] toward zero (braking steps), m/s².
+    pub brake_p10_mps2: f64,
     /// Median first-order time constant rise/ln 9 over the resolved rises
     /// (a lag τ crosses 10–90 % in τ·ln 9), s.
     pub tau_median_s: f64,
@@ -199,6 +201,22 @@ pub struct PowertrainFit {
     pub difference: ModeFit,
     /// Median left and right wheel gains over the unsaturated steps.
     pub side_gain: (f64, f64),
+}
+
+/// The smallest change toward zero a braking figure is taken from, m/s.
+pub const BRAKE_CHANGE_MPS: f64 = 0.3;
+
+/// The `q` quantile (linear between order statistics) of the finite values.
+fn quantile(mut x: Vec<f64>, q: f64) -> f64 {
+    x.retain(|v| v.is_finite());
+    if x.is_empty() {
+        return f64::NAN;
+    }
+    x.sort_by(f64::total_cmp);
+    let pos = q.clamp(0.0, 1.0) * (x.len() - 1) as f64;
+    let (i, frac) = (pos.floor() as usize, pos.fract());
+    let next = x.get(i + 1).copied().unwrap_or(x[i]);
+    x[i] + frac * (next - x[i])
 }
 
 fn median(mut x: Vec<f64>) -> f64 {
@@ -276,16 +294,17 @@ fn mode_step(
         slope_mps2: None,
         gain: None,
     };
-    if !(change.abs() >= opt.min_change_mps) {
+    // (A NaN change, a step without rows to settle on, is not timed.)
+    if !change.is_finite() || change.abs() < opt.min_change_mps {
         return m;
     }
     // Fresh samples: the rows where this mode's value changed.
     let mut prev = start;
     let mut pts: Vec<(f64, f64)> = Vec::new();
-    for k in s..e {
-        let v = y(k);
+    for row in &rows[s..e] {
+        let v = of(row.wheels_radps, r);
         if v != prev {
-            pts.push((rows[k].t_s, v));
+            pts.push((row.t_s, v));
             prev = v;
         }
     }
@@ -368,12 +387,17 @@ fn mode_fit(steps: &[StepResponse], pick: fn(&StepResponse) -> &ModeStep) -> Mod
         timed_steps: timed.len(),
         resolved_steps: resolved.len(),
         accel_median_mps2: c,
-        accel_max_mps2: slopes.iter().copied().fold(f64::NAN, f64::max),
-        brake_min_mps2: resolved
-            .iter()
-            .filter(|r| r.0.slows())
-            .map(|r| r.1)
-            .fold(f64::NAN, f64::min),
+        accel_p90_mps2: quantile(slopes.clone(), 0.9),
+        brake_p10_mps2: quantile(
+            resolved
+                .iter()
+                .filter(|r| {
+                    r.0.slows() && (r.0.final_mps - r.0.start_mps).abs() >= BRAKE_CHANGE_MPS
+                })
+                .map(|r| r.1)
+                .collect(),
+            0.1,
+        ),
         tau_median_s: median(resolved.iter().map(|r| r.2 / 9f64.ln()).collect()),
         spread_rate_limit: s_rate,
         spread_first_order: s_first,
@@ -541,26 +565,26 @@ pub fn findings(
     push(
         "accel_max_mps2",
         l.accel_max_mps2,
-        s.accel_max_mps2,
+        s.accel_p90_mps2,
         "m/s^2",
-        s.accel_max_mps2 <= l.accel_max_mps2,
+        s.accel_p90_mps2 <= l.accel_max_mps2,
         format!(
-            "the wheels' common speed rose at up to {:.2} m/s^2 (median {:.2} over {} resolved steps); the controller limit the tube assumes is {:.2}",
-            s.accel_max_mps2, s.accel_median_mps2, s.resolved_steps, l.accel_max_mps2
+            "the wheels' common speed rose at {:.2} m/s^2 (90th percentile; median {:.2} over {} resolved steps); the controller limit the tube assumes is {:.2}",
+            s.accel_p90_mps2, s.accel_median_mps2, s.resolved_steps, l.accel_max_mps2
         ),
     );
     push(
         "brake_decel_mps2",
         l.brake_decel_mps2,
-        s.brake_min_mps2,
+        s.brake_p10_mps2,
         "m/s^2",
-        s.brake_min_mps2 >= l.brake_decel_mps2,
+        s.brake_p10_mps2 >= l.brake_decel_mps2,
         format!(
-            "the slowest braking step slowed the common speed at {:.2} m/s^2; the file guarantees {:.2}",
-            s.brake_min_mps2, l.brake_decel_mps2
+            "braking steps slowed the common speed at {:.2} m/s^2 (10th percentile); the file guarantees {:.2}",
+            s.brake_p10_mps2, l.brake_decel_mps2
         ),
     );
-    let yaw_max = d.accel_max_mps2 / track_c;
+    let yaw_max = d.accel_p90_mps2 / track_c;
     push(
         "yaw_accel_max_radps2",
         l.yaw_accel_max_radps2,
@@ -568,11 +592,11 @@ pub fn findings(
         "rad/s^2",
         yaw_max <= l.yaw_accel_max_radps2,
         format!(
-            "the wheel-speed difference rose at up to {:.2} m/s^2 (median {:.2}), {:.2} rad/s^2 of command through T_c = {:.4} m; the controller limit is {:.2}",
-            d.accel_max_mps2, d.accel_median_mps2, yaw_max, track_c, l.yaw_accel_max_radps2
+            "the wheel-speed difference rose at {:.2} m/s^2 (90th percentile; median {:.2}), {:.2} rad/s^2 of command through T_c = {:.4} m; the controller limit is {:.2}",
+            d.accel_p90_mps2, d.accel_median_mps2, yaw_max, track_c, l.yaw_accel_max_radps2
         ),
     );
-    let yaw_brake = d.brake_min_mps2 / beta_m;
+    let yaw_brake = d.brake_p10_mps2 / beta_m;
     push(
         "yaw_brake_decel_radps2",
         l.yaw_brake_decel_radps2,
@@ -580,8 +604,8 @@ pub fn findings(
         "rad/s^2",
         yaw_brake >= l.yaw_brake_decel_radps2,
         format!(
-            "the slowest braking step slowed the wheel-speed difference at {:.2} m/s^2, a turn-rate deceleration of {:.2} rad/s^2 through beta = {:.4} m; the file guarantees {:.2}",
-            d.brake_min_mps2, yaw_brake, beta_m, l.yaw_brake_decel_radps2
+            "braking steps slowed the wheel-speed difference at {:.2} m/s^2 (10th percentile), a turn-rate deceleration of {:.2} rad/s^2 through beta = {:.4} m; the file guarantees {:.2}",
+            d.brake_p10_mps2, yaw_brake, beta_m, l.yaw_brake_decel_radps2
         ),
     );
     if let Some((lo, mid, hi)) = fit.dead_time_s {
@@ -599,6 +623,30 @@ pub fn findings(
                 fit.row_period_s, fit.encoder_period_s
             ),
         );
+    }
+    out
+}
+
+/// The least favourable finding per parameter over several logs' findings
+/// (the largest acceleration or dead time, the smallest braking), unsound
+/// if any log's is.
+pub fn worst(per_log: &[Vec<Finding>]) -> Vec<Finding> {
+    let mut out: Vec<Finding> = Vec::new();
+    for f in per_log.iter().flatten() {
+        match out.iter_mut().find(|o| o.parameter == f.parameter) {
+            None => out.push(f.clone()),
+            Some(o) => {
+                let braking = f.parameter.contains("brake");
+                let worse = if braking {
+                    f.measured < o.measured
+                } else {
+                    f.measured > o.measured
+                };
+                if worse {
+                    *o = f.clone();
+                }
+            }
+        }
     }
     out
 }
@@ -631,29 +679,31 @@ pub fn placeholder_reason(key: &str) -> Option<&'static str> {
 /// constant still marked PLACEHOLDER, the reason the logs cannot give it.
 /// Pass `write_limits` only when the logs were recorded through the
 /// platform's own controller: otherwise the rates measured are the logging
-/// controller's.
+/// controller's. `found` is one finding per parameter (see [`worst`]).
 pub fn annotate_platform_text(
     text: &str,
-    fit: &PowertrainFit,
+    fits: &[(String, PowertrainFit)],
     found: &[Finding],
-    provenance: &str,
     write_limits: bool,
 ) -> String {
-    let mut out = format!(
-        "# Powertrain step response ({provenance}): {} steps; wheel common speed {} (median {:.2} m/s^2, tau {:.3} s), gain {:.3}; wheel-speed difference {} (median {:.2} m/s^2), gain {:.3} ({} saturated steps kept out of the gains); dead time {}.\n",
-        fit.steps.len(),
-        fit.speed.shape.name(),
-        fit.speed.accel_median_mps2,
-        fit.speed.tau_median_s,
-        fit.speed.gain_median,
-        fit.difference.shape.name(),
-        fit.difference.accel_median_mps2,
-        fit.difference.gain_median,
-        fit.saturated_steps,
-        fit.dead_time_s.map_or("not timed".to_string(), |(lo, mid, hi)| format!(
-            "{lo:.3}-{hi:.3} s, median {mid:.3} (monitor.latency_s is a monitor setting, not written here)"
-        )),
-    );
+    let mut out = String::new();
+    for (name, fit) in fits {
+        out.push_str(&format!(
+            "# Powertrain step response of {name}: {} steps; wheel common speed {} (median {:.2} m/s^2, tau {:.3} s), gain {:.3}; wheel-speed difference {} (median {:.2} m/s^2), gain {:.3} ({} saturated steps kept out of the gains); dead time {}.\n",
+            fit.steps.len(),
+            fit.speed.shape.name(),
+            fit.speed.accel_median_mps2,
+            fit.speed.tau_median_s,
+            fit.speed.gain_median,
+            fit.difference.shape.name(),
+            fit.difference.accel_median_mps2,
+            fit.difference.gain_median,
+            fit.saturated_steps,
+            fit.dead_time_s.map_or("not timed".to_string(), |(lo, mid, hi)| format!(
+                "{lo:.3}-{hi:.3} s, median {mid:.3} (monitor.latency_s is a monitor setting, not written here)"
+            )),
+        ));
+    }
     let mut in_drive = false;
     for line in text.lines() {
         let trimmed = line.trim_start();
@@ -687,7 +737,7 @@ pub fn annotate_platform_text(
 /// The report's powertrain section for the logs, in Markdown.
 pub fn markdown(fits: &[(String, PowertrainFit, Vec<Finding>)]) -> String {
     let mut s = String::from(
-        "\n## Powertrain step response\n\nPer log, the wheels' common speed r(Ω_L + Ω_R)/2 against the commanded v and their difference r(Ω_R − Ω_L) against ω·T (m/s at the rim): the dead time from the command change to the first encoder change, the 10–90 % rise's mean slope, which shape fits the rises (a rate limit leaves a constant slope, a first-order lag a slope proportional to the step), and the steady gain (saturated steps kept out). Times are resolved to the log's row period (a dead time) and the encoder period (a rise).\n\n| log | steps | dead time min / median / max, s | rows / encoder, s | speed: shape, slope median / max, m/s², τ s, gain | difference: shape, slope median / max, m/s², gain | saturated |\n|---|---|---|---|---|---|---|\n",
+        "\n## Powertrain step response\n\nPer log, the wheels' common speed r(Ω_L + Ω_R)/2 against the commanded v and their difference r(Ω_R − Ω_L) against ω·T (m/s at the rim): the dead time from the command change to the first encoder change, the 10–90 % rise's mean slope, which shape fits the rises (a rate limit leaves a constant slope, a first-order lag a slope proportional to the step), and the steady gain (saturated steps kept out). Times are resolved to the log's row period (a dead time) and the encoder period (a rise).\n\n| log | steps | dead time min / median / max, s | rows / encoder, s | speed: shape, slope median / p90, m/s², τ s, gain | difference: shape, slope median / p90, m/s², gain | saturated |\n|---|---|---|---|---|---|---|\n",
     );
     for (name, f, _) in fits {
         let dead = f.dead_time_s.map_or("—".to_string(), |(a, b, c)| {
@@ -702,14 +752,14 @@ pub fn markdown(fits: &[(String, PowertrainFit, Vec<Finding>)]) -> String {
             f.speed.spread_rate_limit,
             f.speed.spread_first_order,
             f.speed.accel_median_mps2,
-            f.speed.accel_max_mps2,
+            f.speed.accel_p90_mps2,
             f.speed.tau_median_s,
             f.speed.gain_median,
             f.difference.shape.name(),
             f.difference.spread_rate_limit,
             f.difference.spread_first_order,
             f.difference.accel_median_mps2,
-            f.difference.accel_max_mps2,
+            f.difference.accel_p90_mps2,
             f.difference.gain_median,
             f.saturated_steps,
         ));
@@ -892,7 +942,7 @@ mod tests {
         // Dead time: the true 0.2 s plus up to one encoder period and a row.
         let (lo, _, hi) = f.dead_time_s.unwrap();
         // (a change shows at the first row after the read that saw it).
-        assert!(lo >= 0.2 - 1e-9 && lo <= 0.2 + 0.05 + 0.015, "{lo}");
+        assert!((0.2 - 1e-9..=0.2 + 0.05 + 0.015).contains(&lo), "{lo}");
         assert!(hi <= 0.2 + 0.1437 + 0.05 + 1e-9, "{hi}");
         assert!(
             (f.speed.gain_median - 1.0).abs() < 0.02
@@ -917,7 +967,8 @@ mod tests {
         for s in &f.steps {
             let over = s.difference.commanded_mps.abs() > 0.5 / 0.9 + 0.01;
             let under = s.difference.commanded_mps.abs() < 0.5 - 0.01;
-            assert!(!(over && !s.saturated) && !(under && s.saturated), "{s:?}");
+            assert!(s.saturated || !over, "{s:?}");
+            assert!(!s.saturated || !under, "{s:?}");
             if s.saturated {
                 assert!(
                     s.difference.gain.is_none() && s.speed.gain.is_none() && s.left.gain.is_none()
@@ -957,14 +1008,14 @@ mod tests {
         let lat = get("monitor.latency_s");
         assert!(!lat.sound && lat.measured > 0.1, "{lat:?}");
         let base = "[limits]\nyaw_brake_decel_radps2 = 3.0 # guaranteed\n[drive]\narmature_resistance_ohm = 0.5 # PLACEHOLDER\n";
-        let kept = annotate_platform_text(base, &f, &found, "test", false);
+        let kept = annotate_platform_text(base, &[("test".into(), f.clone())], &found, false);
         assert!(
             kept.contains("yaw_brake_decel_radps2 = 3.0 # guaranteed"),
             "{kept}"
         );
         assert!(kept.contains("DOES NOT HOLD"), "{kept}");
         assert!(kept.contains("# [LOGS] armature_resistance_ohm stays PLACEHOLDER: needs the motor terminal voltage"), "{kept}");
-        let written = annotate_platform_text(base, &f, &found, "test", true);
+        let written = annotate_platform_text(base, &[("test".into(), f.clone())], &found, true);
         let line = written
             .lines()
             .find(|l| l.starts_with("yaw_brake_decel_radps2"))
