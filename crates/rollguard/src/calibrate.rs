@@ -17,6 +17,7 @@ use crate::UsageError;
 use rollguard_config::Num;
 
 mod check;
+mod power;
 
 const HELP: &str = "\
 rollguard calibrate — fit a platform file's beta and error envelope from logs
@@ -60,8 +61,7 @@ per log (`leave_one_log_out` in --json); the within-log held-out coverage
 overstates what the next log sees. A log whose ground
 truth does not see the robot turn (its beta fit is implausible: the wheels
 turned in the air) is kept out of the beta, multiplier and envelope fits,
-with a message; there is no powertrain fit yet, so it is unused. If no log
-sees the turning, the fit runs on all of them and says nothing was fitted.
+with a message; it feeds only the powertrain fit. If no log sees the turning, the fit runs on all of them and says nothing was fitted.
 
 CHECK: per log and over all logs whose truth sees the turning: point
 coverage (points with |w_meas - w_model| <= the file's turn-rate bound),
@@ -93,6 +93,21 @@ log or the base platform, and are written together once the fit is done.
 Exit 0 on success; 1 if the outputs cannot be written; 2 on bad arguments, a
 missing, unreadable or bad log or platform file, nothing to fit, or an output
 that would overwrite an input.
+
+POWERTRAIN: every log's wheel step response (wheels-off-ground logs
+included): per step the wheels' common speed against v and their difference
+against w x T_c, m/s at the rim; the dead time from the command change to
+the first encoder change, the rise's slope (a line through the samples
+inside 10-90 %), whether a rate limit or a first-order lag fits the rises
+better, and the steady gains (steps whose difference stops at the log's
+ceiling kept out). Each is compared with the platform's accel_max_mps2,
+yaw_accel_max_radps2, brake_decel_mps2 and yaw_brake_decel_radps2 and the
+monitor's default latency_s, with a WARNING where the log contradicts one.
+--out writes the figures as [LOGS] comments, replaces a contradicted limit
+by the measured figure only when no --log-track-m was given (the log ran
+through the platform's own controller), and says on each linear-graph
+constant why it stays PLACEHOLDER (no terminal voltage, unsigned currents).
+`powertrain` in --json; a section in the report.
 
 Not done yet (issue 4): the linear-graph constants, the speed error envelope.
 ";
@@ -476,6 +491,7 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
     let fit =
         calibrate_logs(&cut_logs, &base.platform, &opt).map_err(|e| UsageError(e.to_string()))?;
     let c = &fit.calibration;
+    let power = power::fit_logs(&read, &base.platform, c.beta_m);
     let excluded = fit.excluded();
     let used: Vec<&str> = fit
         .sight
@@ -512,7 +528,11 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
             ))
             .into());
         }
-        let text = fitted_platform_text(&base_text, c, &provenance(&used, &excluded, &read));
+        let text = power::annotate(
+            &fitted_platform_text(&base_text, c, &provenance(&used, &excluded, &read)),
+            &power,
+            read.iter().all(|l| l.turn_command_scale.is_none()),
+        );
         rollguard_config::parse_platform(&path.display().to_string(), &text)
             .context("the fitted platform file does not validate")?;
         written.write(path, text)?;
@@ -556,7 +576,7 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
         ));
         written.write(
             &dir.join("report.md"),
-            markdown(c, &provenance(&used, &excluded, &read), &figures),
+            markdown(c, &provenance(&used, &excluded, &read), &figures) + &power::markdown(&power),
         )?;
     }
     written.commit()?;
@@ -574,7 +594,7 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
         "logs_fitted": used,
         "logs_excluded": excluded.iter().map(|n| json!({
             "log": n,
-            "reason": format!("its ground truth does not see the robot turn ({}); no powertrain fit exists that it could feed, so it is unused", blind_note(n)),
+            "reason": format!("its ground truth does not see the robot turn ({}); it feeds only the powertrain fit", blind_note(n)),
         })).collect::<Vec<_>>(),
         "command_mapping": read.iter().map(|l| json!({
             "log": l.name,
@@ -622,6 +642,7 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
         "safety_factor": opt.safety_factor,
         "elapsed_s": elapsed_s,
         "model_constants": null,
+        "powertrain": power::json(&power),
         "out": out.as_ref().map(|p| p.display().to_string()),
         "report": report.as_ref().map(|p| p.display().to_string()),
     });
@@ -650,7 +671,7 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
     }
     for n in &excluded {
         println!(
-            "  NOTE: {n}: its ground truth does not see the robot turn ({}; wheels off the ground?):\n        kept out of the beta, multiplier and envelope fits; no powertrain fit exists yet that it could feed, so it is unused",
+            "  NOTE: {n}: its ground truth does not see the robot turn ({}; wheels off the ground?):\n        kept out of the beta, multiplier and envelope fits; it feeds only the powertrain fit (POWERTRAIN below)",
             blind_note(n)
         );
     }
@@ -745,6 +766,8 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
             cell(if has_speed { s.max_v_model } else { f64::NAN }, 7, 4)
         );
     }
+    println!();
+    power::print(&power);
     if let Some(p) = &out {
         println!("\n  wrote {}", p.display());
     }

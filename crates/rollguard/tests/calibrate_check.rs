@@ -134,9 +134,16 @@ fn a_wheels_off_ground_log_is_kept_out_of_the_fit_in_either_order() {
         assert_eq!(j["logs_fitted"], serde_json::json!([wet]));
         assert_eq!(j["logs_excluded"][0]["log"], *air);
         let why = j["logs_excluded"][0]["reason"].as_str().unwrap();
-        assert!(why.contains("does not see the robot turn") && why.contains("unused"));
+        // Kept out of the turn fit, it now feeds the powertrain fit.
+        assert!(
+            why.contains("does not see the robot turn")
+                && why.contains("feeds only the powertrain fit")
+        );
         let text = std::fs::read_to_string(&fitted).unwrap();
         assert!(text.contains("not fitted: ") && text.contains("wheels-off-ground.csv"));
+        assert!(
+            text.contains("# Powertrain step response of") && text.contains("stays PLACEHOLDER")
+        );
         let (_, out, _) = rollguard(&["calibrate", pair[0], pair[1]]);
         assert!(
             out.contains("NOTE: ") && out.contains("kept out of the beta"),
