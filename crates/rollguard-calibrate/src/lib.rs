@@ -12,6 +12,7 @@ pub mod check;
 pub mod fit;
 pub mod log;
 pub mod pipeline;
+pub mod powertrain;
 pub mod report;
 pub mod saturation;
 pub mod savgol;
