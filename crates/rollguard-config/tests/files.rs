@@ -410,8 +410,19 @@ fn the_ros2_husky_preset_assumes_no_more_than_the_ros2_controller_gives() {
         ros2.kinematics.controller_track_multiplier,
         ros1.kinematics.controller_track_multiplier
     );
+    // At no command below the paper's bound, and ten times it at 0.5 rad/s
+    // (0.49 against 0.025 rad/s), where the real Husky's settled error is.
+    for k in 0..=20 {
+        let w = k as f64 * 0.05;
+        assert!(
+            ros2.error_bounds.turn_rate_radps(0.0, w) >= ros1.error_bounds.turn_rate_radps(0.0, w),
+            "w {w}: {:?}",
+            ros2.error_bounds
+        );
+    }
     assert!(
-        ros2.error_bounds.turn_rate_vs_w.c0 > 10.0 * ros1.error_bounds.turn_rate_vs_w.c0,
+        ros2.error_bounds.turn_rate_radps(0.0, 0.5)
+            > 10.0 * ros1.error_bounds.turn_rate_radps(0.0, 0.5),
         "{:?}",
         ros2.error_bounds
     );
