@@ -321,20 +321,24 @@ fn mode_step(
             (b >= f && a < f).then(|| w[0].0 + (f - a) / (b - a) * (w[1].0 - w[0].0))
         })
     };
-    if let (Some(t10), Some(t90)) = (crossing(0.1), crossing(0.9)) {
-        if t90 > t10 {
-            m.rise_s = Some(t90 - t10);
-        }
+    let (Some(t10), Some(t90)) = (crossing(0.1), crossing(0.9)) else {
+        return m;
+    };
+    if t90 <= t10 {
+        return m;
     }
+    m.rise_s = Some(t90 - t10);
     // The slope: a least-squares line through the samples strictly inside
-    // the rise (10-90 %), which a ramp's clipped corners and the encoder's
-    // spacing do not bias; at least two are needed.
+    // the rise (10-90 %, between its first crossings: a wheel that later
+    // wanders back inside the band, as a skidding simulated wheel does,
+    // is not part of the rise), which a ramp's clipped corners and the
+    // encoder's spacing do not bias; at least two are needed.
     let inside: Vec<(f64, f64)> = pts
         .iter()
         .copied()
-        .filter(|&(_, v)| {
+        .filter(|&(t, v)| {
             let f = (v - start) / change;
-            (0.1..=0.9).contains(&f)
+            (t10..=t90).contains(&t) && (0.1..=0.9).contains(&f)
         })
         .collect();
     if inside.len() >= 2 {
@@ -567,9 +571,9 @@ pub fn findings(
         l.accel_max_mps2,
         s.accel_p90_mps2,
         "m/s^2",
-        s.accel_p90_mps2 <= l.accel_max_mps2,
+        s.accel_p90_mps2 <= LIMIT_RESOLUTION * l.accel_max_mps2,
         format!(
-            "the wheels' common speed rose at {:.2} m/s^2 (90th percentile; median {:.2} over {} resolved steps); the controller limit the tube assumes is {:.2}",
+            "the wheels' common speed rose at {:.2} m/s^2 (90th percentile; median {:.2} over {} resolved steps); the controller limit the tube assumes is {:.2} (held within 5 %: the slope's resolution)",
             s.accel_p90_mps2, s.accel_median_mps2, s.resolved_steps, l.accel_max_mps2
         ),
     );
@@ -590,9 +594,9 @@ pub fn findings(
         l.yaw_accel_max_radps2,
         yaw_max,
         "rad/s^2",
-        yaw_max <= l.yaw_accel_max_radps2,
+        yaw_max <= LIMIT_RESOLUTION * l.yaw_accel_max_radps2,
         format!(
-            "the wheel-speed difference rose at {:.2} m/s^2 (90th percentile; median {:.2}), {:.2} rad/s^2 of command through T_c = {:.4} m; the controller limit is {:.2}",
+            "the wheel-speed difference rose at {:.2} m/s^2 (90th percentile; median {:.2}), {:.2} rad/s^2 of command through T_c = {:.4} m; the controller limit is {:.2} (held within 5 %)",
             d.accel_p90_mps2, d.accel_median_mps2, yaw_max, track_c, l.yaw_accel_max_radps2
         ),
     );
@@ -636,6 +640,12 @@ pub fn findings(
     }
     out
 }
+
+/// A measured rise up to this factor above a controller's acceleration limit
+/// still holds it: the simulated Husky's 3.0 m/s² ramps measure 2.96 (median)
+/// to 3.07 (90th percentile) through its 50 Hz wheel samples. A guaranteed
+/// braking rate gets no such allowance.
+pub const LIMIT_RESOLUTION: f64 = 1.05;
 
 /// The least favourable finding per parameter over several logs' findings
 /// (the largest acceleration or dead time, the smallest braking), unsound
@@ -849,6 +859,46 @@ mod tests {
         assert_eq!(f.steps[0].difference.dead_time_s, None);
         assert_eq!(f.steps[0].left.gain, Some(1.0));
         assert_eq!(f.steps[0].right.gain, Some(1.0));
+    }
+
+    #[test]
+    fn a_wheel_that_wanders_back_into_the_band_later_does_not_slow_the_rise() {
+        // The held ramp above, then 3 s later the wheel dips to 0.5 m/s for
+        // two samples (a skidding simulated wheel does): those samples are
+        // inside 10-90 % but not part of the rise, whose slope stays 2.0.
+        let r = 0.5;
+        let enc = [
+            (0.35, 0.3),
+            (0.5, 0.6),
+            (0.65, 0.9),
+            (0.8, 1.0),
+            (3.8, 0.5),
+            (3.95, 0.5),
+            (4.1, 1.0),
+        ];
+        let mut rows = Vec::new();
+        for k in 0..140 {
+            let t = 0.05 * k as f64;
+            let rel = t - 1.0;
+            let (cmd, step) = if rel < -1e-9 {
+                ((0.0, 0.0), None)
+            } else {
+                ((1.0, 0.0), Some(1))
+            };
+            let y = enc
+                .iter()
+                .rev()
+                .find(|(te, _)| rel >= te - 1e-9)
+                .map_or(0.0, |(_, y)| *y);
+            rows.push(row(t, cmd, (y / r, y / r), step));
+        }
+        let opt = PowertrainOptions {
+            wheel_radius_m: r,
+            ..PowertrainOptions::default()
+        };
+        let f = fit(&rows, &opt);
+        let s = &f.steps[0].speed;
+        assert!((s.slope_mps2.unwrap() - 2.0).abs() < 1e-9, "{s:?}");
     }
 
     #[derive(Clone, Copy)]
