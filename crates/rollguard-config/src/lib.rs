@@ -52,6 +52,10 @@ pub const BUILTIN_PLATFORMS: &[(&str, &str)] = &[
         "husky-gazebo",
         include_str!("../../../platforms/husky-gazebo.toml"),
     ),
+    (
+        "husky-gazebo-calibrated",
+        include_str!("../../../platforms/husky-gazebo-calibrated.toml"),
+    ),
     ("jackal", include_str!("../../../platforms/jackal.toml")),
     (
         "husky-ur5e-stowed",

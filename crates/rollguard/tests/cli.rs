@@ -286,6 +286,31 @@ fn simulated_drive_calibrates_into_the_file_a_campaign_monitor_uses() {
     // uniform-friction 1.03 m: its effective track comes out wider.
     assert!((0.9..1.5).contains(&beta), "{beta}");
     assert!(j["heldout_coverage"].as_f64().unwrap() > 0.9, "{j}");
+    // The shipped husky-gazebo-calibrated preset is this fit, written
+    // exactly: regenerate it (its header says how) when the simulator or the
+    // calibration changes.
+    let shipped =
+        std::fs::read_to_string(format!("{root}/platforms/husky-gazebo-calibrated.toml")).unwrap();
+    let value = |key: &str| -> String {
+        shipped
+            .lines()
+            .find(|l| l.split('=').next().map(str::trim) == Some(key))
+            .and_then(|l| l.split('=').nth(1))
+            .map(|v| v.split('#').next().unwrap_or("").trim().to_string())
+            .unwrap_or_default()
+    };
+    let w = &j["turn_rate_error_vs_w"];
+    assert_eq!(
+        value("turn_rate_vs_w"),
+        format!(
+            "[{:?}, {:?}, {:?}]",
+            w[0].as_f64().unwrap(),
+            w[1].as_f64().unwrap(),
+            w[2].as_f64().unwrap()
+        ),
+        "platforms/husky-gazebo-calibrated.toml is not this fit: regenerate it"
+    );
+    assert_eq!(value("beta_m"), format!("{:?}", beta));
     let paper = std::fs::read_to_string(format!("{root}/scenarios/paper-40deg.toml")).unwrap();
     let scenario = paper.replace(
         "name = \"husky-gazebo\"\n",
