@@ -29,7 +29,9 @@ OPTIONS:
     --cmd-v V2         proposed speed, m/s (default: --v)
     --cmd-w W2         proposed turn rate, rad/s (default: --w)
     --platform P       built-in name (husky, jackal) or a platform file path [default: husky]
-    --mode M           brake | limit | paper [default: brake, or the --config file's]
+    --mode M           brake | limit | paper [default: brake, or the --config file's];
+                       or a baseline policy: lateral-accel | tilt-stop | fasm (one decision
+                       with its published defaults, as the campaigns run them)
     --period-s P       decision period, s [default: 0.02; paper 1.0]
     --config FILE      monitor settings file (see config/monitor.example.toml)
     --json             print one JSON object instead of text
@@ -48,6 +50,9 @@ struct Args {
     cmd_v: Option<f64>,
     cmd_w: Option<f64>,
     settings: SettingsArgs,
+    /// `--mode lateral-accel | tilt-stop | fasm`: a baseline policy decides
+    /// instead of the monitor.
+    baseline: Option<String>,
     json: bool,
 }
 
@@ -63,9 +68,24 @@ fn parse(args: Vec<OsString>) -> Result<Option<Args>> {
         cmd_v: None,
         cmd_w: None,
         settings: SettingsArgs::default(),
+        baseline: None,
         json: false,
     };
     while let Some(opt) = args::next(&mut p)? {
+        if matches!(&opt, args::Opt::Long(n) if n == "mode") {
+            let v = args::string(&mut p, "mode")?;
+            match crate::settings_args::monitor_mode(&v) {
+                Some(m) => out.settings.mode = Some(m),
+                None if BASELINES.contains(&v.as_str()) => out.baseline = Some(v),
+                None => {
+                    return Err(UsageError(format!(
+                        "--mode: expected brake, limit, paper, lateral-accel, tilt-stop or fasm, found `{v}`"
+                    ))
+                    .into())
+                }
+            }
+            continue;
+        }
         if out.settings.parse(&opt, &mut p)? {
             continue;
         }
@@ -106,9 +126,71 @@ fn parse(args: Vec<OsString>) -> Result<Option<Args>> {
     Ok(Some(out))
 }
 
+/// The baseline policies `--mode` also takes (`rollguard_core::baselines`,
+/// with their published defaults, as the campaigns run them).
+const BASELINES: [&str; 3] = ["lateral-accel", "tilt-stop", "fasm"];
+
+/// One decision of a baseline policy, printed.
+fn run_baseline(a: &Args, name: &str) -> Result<()> {
+    use rollguard_core::baselines::Baseline;
+    let loaded = rollguard_config::load_platform(&a.platform)?;
+    let mut policy = match name {
+        "lateral-accel" => Baseline::lateral_accel(),
+        "tilt-stop" => Baseline::tilt_stop(),
+        _ => Baseline::fasm(&loaded.platform),
+    };
+    let state = MeasuredState {
+        twist: Twist::new(a.v, a.w),
+        attitude: Attitude::new(a.slope_deg.to_radians(), a.heading_deg.to_radians()),
+        stamp_s: 0.0,
+    };
+    let proposed = Twist::new(a.cmd_v.unwrap_or(a.v), a.cmd_w.unwrap_or(a.w));
+    let d = policy.step(&state, proposed);
+    if a.json {
+        let mut obj = decision_json(&d);
+        obj["platform"] = json!(loaded.name);
+        obj["mode"] = json!(name);
+        obj["input"] = json!({
+            "slope_deg": num(a.slope_deg), "heading_deg": num(a.heading_deg),
+            "v": num(a.v), "w": num(a.w), "cmd_v": num(proposed.v_mps), "cmd_w": num(proposed.w_radps),
+        });
+        println!("{obj}");
+        return Ok(());
+    }
+    println!(
+        "rollguard assess: {} ({}), baseline {name} (its published defaults; no reachability check)",
+        loaded.name, loaded.source
+    );
+    println!(
+        "  state     slope {}°, heading {}° from the fall line, v {} m/s, w {} rad/s",
+        a.slope_deg, a.heading_deg, a.v, a.w
+    );
+    println!(
+        "  proposed  v {} m/s, w {} rad/s",
+        proposed.v_mps, proposed.w_radps
+    );
+    println!(
+        "  action    {} -> output v {:.3} m/s, w {:.3} rad/s",
+        d.action.as_str(),
+        d.output.v_mps,
+        d.output.w_radps
+    );
+    println!("  reason    {}", d.reason);
+    Ok(())
+}
+
 /// Runs the subcommand.
 pub fn run(args: Vec<OsString>) -> Result<()> {
     let Some(a) = parse(args)? else { return Ok(()) };
+    if let Some(name) = a.baseline.clone() {
+        if a.settings.config.is_some() || a.settings.period_s.is_some() {
+            return Err(UsageError(format!(
+                "--mode {name}: a baseline takes no --config or --period-s (it runs with its published defaults)"
+            ))
+            .into());
+        }
+        return run_baseline(&a, &name);
+    }
     let loaded = rollguard_config::load_platform(&a.platform)?;
     let settings = a.settings.resolve()?;
     let mut monitor = Monitor::new(loaded.platform, settings)

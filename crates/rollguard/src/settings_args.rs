@@ -9,6 +9,16 @@ use rollguard_core::{Mode, Settings};
 use crate::args::{self, Opt};
 use crate::UsageError;
 
+/// The monitor mode a `--mode` value names, if it names one.
+pub fn monitor_mode(v: &str) -> Option<Mode> {
+    match v {
+        "brake" => Some(Mode::Brake),
+        "limit" => Some(Mode::Limit),
+        "paper" => Some(Mode::Paper),
+        _ => None,
+    }
+}
+
 /// The options as given.
 #[derive(Debug, Default)]
 pub struct SettingsArgs {
@@ -27,17 +37,11 @@ impl SettingsArgs {
             "config" => self.config = Some(parser.value()?.into()),
             "mode" => {
                 let v = args::string(parser, "mode")?;
-                self.mode = Some(match v.as_str() {
-                    "brake" => Mode::Brake,
-                    "limit" => Mode::Limit,
-                    "paper" => Mode::Paper,
-                    other => {
-                        return Err(UsageError(format!(
-                            "--mode: expected brake, limit or paper, found `{other}`"
-                        ))
-                        .into())
-                    }
-                });
+                self.mode = Some(monitor_mode(&v).ok_or_else(|| {
+                    UsageError(format!(
+                        "--mode: expected brake, limit or paper, found `{v}`"
+                    ))
+                })?);
             }
             "period-s" => self.period_s = Some(args::number(parser, "period-s")?),
             _ => return Ok(false),

@@ -990,3 +990,87 @@ fn calibrate_reads_a_bag_by_its_magic_whatever_its_name() {
     }
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// Issue 14: `assess --mode` takes the baseline policies for one-shot
+/// comparisons with the monitor, each with its published defaults.
+#[test]
+fn assess_takes_the_baselines_as_modes_with_their_published_defaults() {
+    let cross = [
+        "--slope-deg",
+        "40",
+        "--heading-deg",
+        "90",
+        "--v",
+        "1",
+        "--w",
+        "2",
+    ];
+    let run = |mode: &str, extra: &[&str]| {
+        let mut a = vec!["--mode", mode];
+        a.extend_from_slice(extra);
+        assess_json(&a)
+    };
+    // The paper's 1 m/s, 2 rad/s turn across 40 deg: the monitor changes it ...
+    let monitor = run("brake", &cross);
+    assert_ne!(monitor["action"], "pass", "{monitor}");
+    // ... the force-angle scaling (gravity alone tips the Husky at 55 deg)
+    // and ArduPilot's cap (0.6 g / 1 m/s = 5.9 rad/s) pass it ...
+    for mode in ["fasm", "lateral-accel"] {
+        let j = run(mode, &cross);
+        assert_eq!(j["action"], "pass", "{mode}: {j}");
+        assert_eq!(j["mode"], mode);
+    }
+    // ... and the tilt stop stops: 40 deg is past its 10.
+    let j = run("tilt-stop", &cross);
+    assert_eq!(j["action"], "brake", "{j}");
+    assert_eq!(j["output"]["v"], 0.0, "{j}");
+    // ArduPilot's cap at 2 m/s: 0.6 x 9.80665 / 2 = 2.942 rad/s.
+    let j = run(
+        "lateral-accel",
+        &[
+            "--slope-deg",
+            "0",
+            "--heading-deg",
+            "0",
+            "--v",
+            "2",
+            "--w",
+            "4",
+        ],
+    );
+    let w = j["output"]["w"].as_f64().unwrap();
+    assert!((w - 0.6 * 9.80665 / 2.0).abs() < 1e-3, "{j}");
+    // Bad names and monitor-only flags are refused with exit 2.
+    let (code, _, err) = rollguard(&[
+        "assess",
+        "--mode",
+        "foo",
+        "--slope-deg",
+        "0",
+        "--heading-deg",
+        "0",
+        "--v",
+        "0",
+        "--w",
+        "0",
+    ]);
+    assert_eq!(code, 2);
+    assert!(err.contains("lateral-accel, tilt-stop or fasm"), "{err}");
+    let (code, _, err) = rollguard(&[
+        "assess",
+        "--mode",
+        "fasm",
+        "--period-s",
+        "0.1",
+        "--slope-deg",
+        "0",
+        "--heading-deg",
+        "0",
+        "--v",
+        "0",
+        "--w",
+        "0",
+    ]);
+    assert_eq!(code, 2);
+    assert!(err.contains("no --config or --period-s"), "{err}");
+}
