@@ -58,6 +58,10 @@ pub const BUILTIN_PLATFORMS: &[(&str, &str)] = &[
     ),
     ("jackal", include_str!("../../../platforms/jackal.toml")),
     (
+        "jackal-calibrated",
+        include_str!("../../../platforms/jackal-calibrated.toml"),
+    ),
+    (
         "husky-ur5e-stowed",
         include_str!("../../../platforms/husky-ur5e-stowed.toml"),
     ),

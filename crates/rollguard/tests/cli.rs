@@ -289,28 +289,7 @@ fn simulated_drive_calibrates_into_the_file_a_campaign_monitor_uses() {
     // The shipped husky-gazebo-calibrated preset is this fit, written
     // exactly: regenerate it (its header says how) when the simulator or the
     // calibration changes.
-    let shipped =
-        std::fs::read_to_string(format!("{root}/platforms/husky-gazebo-calibrated.toml")).unwrap();
-    let value = |key: &str| -> String {
-        shipped
-            .lines()
-            .find(|l| l.split('=').next().map(str::trim) == Some(key))
-            .and_then(|l| l.split('=').nth(1))
-            .map(|v| v.split('#').next().unwrap_or("").trim().to_string())
-            .unwrap_or_default()
-    };
-    let w = &j["turn_rate_error_vs_w"];
-    assert_eq!(
-        value("turn_rate_vs_w"),
-        format!(
-            "[{:?}, {:?}, {:?}]",
-            w[0].as_f64().unwrap(),
-            w[1].as_f64().unwrap(),
-            w[2].as_f64().unwrap()
-        ),
-        "platforms/husky-gazebo-calibrated.toml is not this fit: regenerate it"
-    );
-    assert_eq!(value("beta_m"), format!("{:?}", beta));
+    assert_is_shipped_fit(root, "husky-gazebo-calibrated", &j);
     let paper = std::fs::read_to_string(format!("{root}/scenarios/paper-40deg.toml")).unwrap();
     let scenario = paper.replace(
         "name = \"husky-gazebo\"\n",
@@ -1073,4 +1052,78 @@ fn assess_takes_the_baselines_as_modes_with_their_published_defaults() {
     ]);
     assert_eq!(code, 2);
     assert!(err.contains("no --config or --period-s"), "{err}");
+}
+
+/// `platforms/{name}.toml` holds the turn bound and β of the fit `j`
+/// (`calibrate --json`), written exactly.
+fn assert_is_shipped_fit(root: &str, name: &str, j: &serde_json::Value) {
+    let shipped = std::fs::read_to_string(format!("{root}/platforms/{name}.toml")).unwrap();
+    let value = |key: &str| -> String {
+        shipped
+            .lines()
+            .find(|l| l.split('=').next().map(str::trim) == Some(key))
+            .and_then(|l| l.split('=').nth(1))
+            .map(|v| v.split('#').next().unwrap_or("").trim().to_string())
+            .unwrap_or_default()
+    };
+    let w = &j["turn_rate_error_vs_w"];
+    let f = |k: usize| w[k].as_f64().unwrap_or(f64::NAN);
+    assert_eq!(
+        value("turn_rate_vs_w"),
+        format!("[{:?}, {:?}, {:?}]", f(0), f(1), f(2)),
+        "platforms/{name}.toml is not this fit: regenerate it (its header says how)"
+    );
+    assert_eq!(
+        value("beta_m"),
+        format!("{:?}", j["beta_m"].as_f64().unwrap_or(f64::NAN)),
+        "platforms/{name}.toml"
+    );
+}
+
+/// The Jackal's calibration drive, fitted, is the shipped jackal-calibrated.
+#[test]
+fn the_shipped_jackal_calibration_is_the_fit_of_its_drive() {
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
+    let dir = std::env::temp_dir().join(format!("rollguard-jackal-cal-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let bag = dir.join("drive-jackal.mcap");
+    let (code, _, err) = rollguard(&[
+        "sim",
+        "--scenario",
+        &format!("{root}/scenarios/calibration-drive-jackal.toml"),
+        "--trial",
+        "0",
+        "--monitor",
+        "off",
+        "--log",
+        bag.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let (code, out, err) = rollguard(&[
+        "calibrate",
+        bag.to_str().unwrap(),
+        "--platform",
+        "jackal",
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let j: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_is_shipped_fit(root, "jackal-calibrated", &j);
+    // And it loads as the built-in name a scenario's monitor_platform takes.
+    let (code, _, err) = rollguard(&[
+        "assess",
+        "--platform",
+        "jackal-calibrated",
+        "--slope-deg",
+        "0",
+        "--heading-deg",
+        "0",
+        "--v",
+        "0",
+        "--w",
+        "0",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    std::fs::remove_dir_all(&dir).ok();
 }
