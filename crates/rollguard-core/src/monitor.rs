@@ -379,7 +379,7 @@ impl<M: MotionModel> Monitor<M> {
     pub fn is_recoverable(&self, now_s: f64, state: &MeasuredState) -> bool {
         let scene = self.scene(now_s, state);
         let stop = scene.ramps.stop();
-        self.command_tube(&scene, state.twist, stop)
+        self.command_verdict(&scene, state.twist, stop)
             .ok(self.settings.rho_max)
     }
 
@@ -545,6 +545,7 @@ impl<M: MotionModel> Monitor<M> {
             brake_decel_max_mps2: l.accel_max_mps2,
             brake_decel_max_reversing_mps2: l.accel_max_mps2,
             yaw_energy: self.yaw_energy,
+            energy_floor_j: Scene::energy_floor(&self.yaw_energy, G_MPS2 * sa, ca),
         };
         // The measured-load observer: what the IMU says pushes toward a side
         // beyond the model's v·ω + g·sin α·sin δ at the measured state. A
@@ -603,45 +604,87 @@ impl<M: MotionModel> Monitor<M> {
         }
     }
 
+    /// The model's phase-1 samples executing `cmd` from `start`, handed to
+    /// `f`. The usual horizon (7 samples by default) fits a small buffer:
+    /// zeroing the full `MAX_PREDICTION_SAMPLES` one (4 KiB) cost more than
+    /// a tube segment, once per tube.
+    fn with_prediction<R>(&self, start: Twist, cmd: Twist, f: impl FnOnce(&[Twist]) -> R) -> R {
+        const SMALL: usize = 16;
+        let n = self.phase1_samples;
+        if n <= SMALL {
+            let mut buf = [Twist::ZERO; SMALL];
+            let samples = &mut buf[..n];
+            self.model.predict(start, cmd, samples);
+            f(samples)
+        } else {
+            let mut buf = [Twist::ZERO; MAX_PREDICTION_SAMPLES];
+            let samples = &mut buf[..n.min(MAX_PREDICTION_SAMPLES)];
+            self.model.predict(start, cmd, samples);
+            f(samples)
+        }
+    }
+
     /// Phase 1 executing `cmd` through the model (widened by the error
     /// bounds), then phase 2.
     fn command_tube(&self, scene: &Scene, start: Twist, cmd: Twist) -> TubeResult {
-        let mut buf = [Twist::ZERO; MAX_PREDICTION_SAMPLES];
-        let n = self.phase1_samples;
-        let samples = &mut buf[..n];
-        self.model.predict(start, cmd, samples);
-        let eb = &self.platform.error_bounds;
-        let (va, wa) = (cmd.v_mps.abs(), cmd.w_radps.abs());
-        let (e_v, e_w) = (eb.speed_mps(va, wa), eb.turn_rate_radps(va, wa));
-        let dt = self.model.sample_period_s();
-        // The mean longitudinal acceleration phase 1 needs (module docs of
-        // `reach`): the speed error bound is a tracking offset, not a rate.
-        let v_end = samples.last().map_or(start.v_mps, |s| s.v_mps);
-        let phase1_s = dt * n as f64;
-        let accel = Interval::point(if phase1_s > 0.0 {
-            (v_end - start.v_mps) / phase1_s
-        } else {
-            0.0
-        });
-        let mut tube = Tube::start(
-            scene,
-            Interval::point(start.v_mps),
-            Interval::point(start.w_radps),
-        );
-        for s in samples.iter() {
-            tube.advance(
-                Interval::around(s.v_mps, e_v),
-                Interval::around(s.w_radps, e_w),
-                accel,
-                dt,
-            );
-        }
-        tube.brake_and_finish()
+        self.command_tube_as(scene, start, cmd, false)
+    }
+
+    /// [`Self::command_tube`] for a caller that reads only whether it passes
+    /// (`Tube::start_verdict`): a passing result is the full tube's, bit for
+    /// bit; a failing one stops at the first segment over the limit.
+    fn command_verdict(&self, scene: &Scene, start: Twist, cmd: Twist) -> TubeResult {
+        self.command_tube_as(scene, start, cmd, true)
+    }
+
+    fn command_tube_as(
+        &self,
+        scene: &Scene,
+        start: Twist,
+        cmd: Twist,
+        verdict_only: bool,
+    ) -> TubeResult {
+        self.with_prediction(start, cmd, |samples| {
+            let n = samples.len();
+            let eb = &self.platform.error_bounds;
+            let (va, wa) = (cmd.v_mps.abs(), cmd.w_radps.abs());
+            let (e_v, e_w) = (eb.speed_mps(va, wa), eb.turn_rate_radps(va, wa));
+            let dt = self.model.sample_period_s();
+            // The mean longitudinal acceleration phase 1 needs (module docs
+            // of `reach`): the speed error bound is a tracking offset, not a
+            // rate.
+            let v_end = samples.last().map_or(start.v_mps, |s| s.v_mps);
+            let phase1_s = dt * n as f64;
+            let accel = Interval::point(if phase1_s > 0.0 {
+                (v_end - start.v_mps) / phase1_s
+            } else {
+                0.0
+            });
+            let (v0, w0) = (Interval::point(start.v_mps), Interval::point(start.w_radps));
+            let mut tube = if verdict_only {
+                Tube::start_verdict(scene, v0, w0)
+            } else {
+                Tube::start(scene, v0, w0)
+            };
+            for s in samples.iter() {
+                if tube.failed() {
+                    break;
+                }
+                tube.advance(
+                    Interval::around(s.v_mps, e_v),
+                    Interval::around(s.w_radps, e_w),
+                    accel,
+                    dt,
+                );
+            }
+            tube.brake_and_finish()
+        })
     }
 
     /// Phase 1 over every twist the platform can reach within its
     /// acceleration and velocity limits, widened by the error bound of the
-    /// largest command, then phase 2.
+    /// largest command, then phase 2. Only `ok` is exact (a verdict tube,
+    /// `Tube::start_verdict`).
     fn envelope_tube(&self, scene: &Scene, start: Twist) -> TubeResult {
         let l = &self.platform.limits;
         let eb = &self.platform.error_bounds;
@@ -658,12 +701,16 @@ impl<M: MotionModel> Monitor<M> {
         // stop), so its mean acceleration stays within the end-safe limits.
         let (dec, acc) = scene.ramps.allowed_mps2();
         let accel = Interval { lo: -dec, hi: acc };
-        let mut tube = Tube::start(
+        // Only its verdict is read.
+        let mut tube = Tube::start_verdict(
             scene,
             Interval::point(start.v_mps),
             Interval::point(start.w_radps),
         );
         for k in 1..=self.phase1_samples {
+            if tube.failed() {
+                break;
+            }
             let t = dt * k as f64;
             let v = reachable(start.v_mps, l.accel_max_mps2 * t, l.v_max_mps);
             // Realised turn rates: the controller's turn gain (controller
@@ -809,7 +856,8 @@ impl<M: MotionModel> Monitor<M> {
                     let cap =
                         self.memory.last_scale + self.settings.limit_release_per_s * (now_s - prev);
                     if scale > cap {
-                        let t = self.command_tube(scene, state.twist, blend(stop, cmd, cap));
+                        // Only kept if it passes, when it is the full tube.
+                        let t = self.command_verdict(scene, state.twist, blend(stop, cmd, cap));
                         if t.ok(rho_max) {
                             scale = cap;
                             reason = Reason::ReleaseHold;
@@ -873,7 +921,8 @@ impl<M: MotionModel> Monitor<M> {
         let (mut lo, mut hi, mut best) = (0.0, 1.0, brake);
         for _ in 0..self.settings.limit_search_steps {
             let mid = 0.5 * (lo + hi);
-            let t = self.command_tube(scene, start, blend(stop, cmd, mid));
+            // Only kept if it passes, when it is the full tube.
+            let t = self.command_verdict(scene, start, blend(stop, cmd, mid));
             if t.ok(self.settings.rho_max) {
                 lo = mid;
                 best = t;
@@ -901,10 +950,9 @@ impl<M: MotionModel> Monitor<M> {
                 return d;
             }
         }
-        let mut buf = [Twist::ZERO; MAX_PREDICTION_SAMPLES];
-        let samples = &mut buf[..self.phase1_samples];
-        self.model.predict(state.twist, cmd, samples);
-        let predicted = samples.last().copied().unwrap_or(state.twist);
+        let predicted = self.with_prediction(state.twist, cmd, |samples| {
+            samples.last().copied().unwrap_or(state.twist)
+        });
         let sin_xi = sin(state.attitude.slope_rad) * sin(state.attitude.heading_from_fall_line_rad);
         let p = crate::paper::PaperCheck::new(&self.platform).evaluate(predicted, cmd, sin_xi);
         let (index_now, index_now_side) = scene.index_now(state.twist.v_mps, state.twist.w_radps);

@@ -57,6 +57,9 @@ pub(crate) struct Scene {
     pub ramps: Ramps,
     /// The yaw-energy margin (`energy`; `YawEnergy::OFF` turns it off).
     pub yaw_energy: crate::energy::YawEnergy,
+    /// `yaw_energy.floor_j` on this slope, J (`Scene::energy_floor`), once
+    /// per scene instead of once per tube.
+    pub energy_floor_j: f64,
 }
 
 /// The largest yaw-energy ratio a tube reports (½·I·ω² / E_l): 100 times
@@ -66,6 +69,16 @@ pub(crate) struct Scene {
 pub(crate) const ENERGY_RATIO_CAP: f64 = 100.0;
 
 impl Scene {
+    /// The yaw-energy barrier's floor for `yaw_energy` on the slope of
+    /// `lateral_gravity_mps2` and `cos_slope` (`YawEnergy::floor_j`), J.
+    pub fn energy_floor(
+        yaw_energy: &crate::energy::YawEnergy,
+        lateral_gravity_mps2: f64,
+        cos_slope: f64,
+    ) -> f64 {
+        yaw_energy.floor_j(lateral_gravity_mps2 / G_MPS2, cos_slope)
+    }
+
     /// The index of one exact state (t = 0).
     pub fn index_now(&self, v_mps: f64, w_radps: f64) -> (f64, Side) {
         let g = self.lateral_gravity_mps2;
@@ -121,15 +134,32 @@ pub(crate) struct Tube<'a> {
     /// (`YawEnergy::floor_j`): a segment whose ½·I·ω² over it cannot beat
     /// the segment's quasi-static peak skips the exact energy term.
     energy_floor_j: f64,
+    /// Only pass or fail is wanted (`Tube::start_verdict`): stop at the
+    /// first segment over the limit.
+    verdict_only: bool,
 }
 
 impl<'a> Tube<'a> {
     /// Starts at the box (v, ω) at t = 0 with the scene's heading.
     pub fn start(scene: &'a Scene, v: Interval, w: Interval) -> Self {
+        Self::start_with(scene, v, w, false)
+    }
+
+    /// As [`Tube::start`] for a caller that reads only
+    /// `TubeResult::ok(scene.rho_max)`: the walk stops at the first segment
+    /// whose index exceeds the limit (the peak can only grow from there), and
+    /// a slope that cannot guarantee a stop fails at once. Its peak, side,
+    /// time and last index are then those of a partial walk; `ok` is exact.
+    pub fn start_verdict(scene: &'a Scene, v: Interval, w: Interval) -> Self {
+        Self::start_with(scene, v, w, true)
+    }
+
+    fn start_with(scene: &'a Scene, v: Interval, w: Interval, verdict_only: bool) -> Self {
+        let heading = Interval::point(scene.heading_rad);
         let mut tube = Self {
             scene,
             t_s: 0.0,
-            heading: Interval::point(scene.heading_rad),
+            heading,
             v,
             w,
             result: TubeResult {
@@ -139,12 +169,20 @@ impl<'a> Tube<'a> {
                 stoppable: true,
                 last: f64::NEG_INFINITY,
             },
-            energy_floor_j: scene
-                .yaw_energy
-                .floor_j(scene.lateral_gravity_mps2 / G_MPS2, scene.cos_slope),
+            energy_floor_j: scene.energy_floor_j,
+            verdict_only,
         };
-        tube.evaluate(v, w, Interval::point(0.0), tube.heading, 0.0);
+        if verdict_only && !stoppable(scene.brake_decel_mps2) {
+            tube.result.stoppable = false;
+            return tube;
+        }
+        tube.evaluate(v, w, Interval::point(0.0), heading, 0.0);
         tube
+    }
+
+    /// True once the verdict is known to be a failure (verdict-only tubes).
+    pub fn failed(&self) -> bool {
+        self.verdict_only && !self.result.ok(self.scene.rho_max)
     }
 
     fn evaluate(&mut self, v: Interval, w: Interval, accel: Interval, heading: Interval, t_s: f64) {
@@ -222,9 +260,12 @@ impl<'a> Tube<'a> {
     pub fn brake_and_finish(mut self) -> TubeResult {
         let a = self.scene.brake_decel_mps2;
         let alpha = self.scene.yaw_brake_decel_radps2;
-        if a.is_nan() || a <= 1e-6 {
+        if !stoppable(a) {
             // Cannot guarantee a stop: still report the worst static index.
             self.result.stoppable = false;
+            return self.result;
+        }
+        if self.failed() {
             return self.result;
         }
         let t_stop = (self.v.max_abs() / a).max(self.w.max_abs() / alpha);
@@ -232,6 +273,9 @@ impl<'a> Tube<'a> {
             let dt = t_stop / BRAKE_SEGMENTS as f64;
             let (v0, w0) = (self.v, self.w);
             for k in 1..=BRAKE_SEGMENTS {
+                if self.failed() {
+                    return self.result;
+                }
                 let t = dt * k as f64;
                 let accel = braking_accel(
                     self.v,
@@ -241,11 +285,20 @@ impl<'a> Tube<'a> {
                 self.advance(shrink(v0, a * t), shrink(w0, alpha * t), accel, dt);
             }
         }
+        if self.failed() {
+            return self.result;
+        }
         let zero = Interval::point(0.0);
         let (h, t) = (self.heading, self.t_s);
         self.evaluate(zero, zero, zero, h, t);
         self.result
     }
+}
+
+/// True when a stop at `brake_decel_mps2` is guaranteed (not NaN, above
+/// 1e-6 m/s²).
+fn stoppable(brake_decel_mps2: f64) -> bool {
+    !(brake_decel_mps2.is_nan() || brake_decel_mps2 <= 1e-6)
 }
 
 /// The longitudinal acceleration while braking from speeds in `v`, at up
@@ -315,6 +368,11 @@ mod tests {
             rho_max: 0.8,
             load_bias_mps2: (0.0, 0.0),
             yaw_energy: crate::energy::YawEnergy::OFF,
+            energy_floor_j: Scene::energy_floor(
+                &crate::energy::YawEnergy::OFF,
+                G_MPS2 * libm::sin(a),
+                libm::cos(a),
+            ),
         }
     }
 
