@@ -546,6 +546,7 @@ impl<M: MotionModel> Monitor<M> {
             brake_decel_max_reversing_mps2: l.accel_max_mps2,
             yaw_energy: self.yaw_energy,
             energy_floor_j: Scene::energy_floor(&self.yaw_energy, G_MPS2 * sa, ca),
+            first: None,
         };
         // The measured-load observer: what the IMU says pushes toward a side
         // beyond the model's v·ω + g·sin α·sin δ at the measured state. A
@@ -570,7 +571,12 @@ impl<M: MotionModel> Monitor<M> {
         for rate in [fwd, rev].into_iter().flatten() {
             scene.brake_decel_mps2 = scene.brake_decel_mps2.min(rate);
         }
-        scene
+        // Every tube of a sound-mode step starts at the measured twist.
+        if self.settings.mode == Mode::Paper {
+            scene
+        } else {
+            scene.with_first(state.twist.v_mps, state.twist.w_radps)
+        }
     }
 
     /// The downhill pull along the body, g·sin α·cos δ, over every heading

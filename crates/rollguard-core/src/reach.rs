@@ -60,6 +60,10 @@ pub(crate) struct Scene {
     /// `yaw_energy.floor_j` on this slope, J (`Scene::energy_floor`), once
     /// per scene instead of once per tube.
     pub energy_floor_j: f64,
+    /// The first evaluation every tube from one start box makes (t = 0, the
+    /// scene's heading, no acceleration), made once (`Scene::with_first`):
+    /// the start (v, ω) and what it found.
+    pub first: Option<((f64, f64), TubeResult)>,
 }
 
 /// The largest yaw-energy ratio a tube reports (½·I·ω² / E_l): 100 times
@@ -77,6 +81,15 @@ impl Scene {
         cos_slope: f64,
     ) -> f64 {
         yaw_energy.floor_j(lateral_gravity_mps2 / G_MPS2, cos_slope)
+    }
+
+    /// This scene with the tubes' first evaluation from (v, ω) made once,
+    /// for every tube that starts there.
+    pub fn with_first(mut self, v_mps: f64, w_radps: f64) -> Self {
+        self.first = None;
+        let r = Tube::start(&self, Interval::point(v_mps), Interval::point(w_radps)).result;
+        self.first = Some(((v_mps, w_radps), r));
+        self
     }
 
     /// The index of one exact state (t = 0).
@@ -176,7 +189,12 @@ impl<'a> Tube<'a> {
             tube.result.stoppable = false;
             return tube;
         }
-        tube.evaluate(v, w, Interval::point(0.0), heading, 0.0);
+        let same =
+            |i: Interval, x: f64| i.lo.to_bits() == x.to_bits() && i.hi.to_bits() == x.to_bits();
+        match scene.first {
+            Some(((v0, w0), r)) if same(v, v0) && same(w, w0) => tube.result = r,
+            _ => tube.evaluate(v, w, Interval::point(0.0), heading, 0.0),
+        }
         tube
     }
 
@@ -373,6 +391,7 @@ mod tests {
                 G_MPS2 * libm::sin(a),
                 libm::cos(a),
             ),
+            first: None,
         }
     }
 
