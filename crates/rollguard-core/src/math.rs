@@ -40,6 +40,23 @@ pub(crate) fn approach(from: f64, to: f64, max_step: f64) -> f64 {
     }
 }
 
+/// `Interval::sin_cos_range` skips its exact extremum test where sin (or
+/// cos) has one sign, beyond this magnitude, at both ends of an interval
+/// narrower than `CLEAR_WIDTH_RAD` with ends within `CLEAR_MAGNITUDE_RAD`:
+/// then the derivative has no zero inside (two of its zeros lie π apart, and
+/// it cannot change sign between), so no extremum lies inside, and every
+/// extremum lies more than asin(1e-9) ≈ 1e-9 rad from both ends. The exact
+/// test (`holds_phase`, a ceiling of a quotient and a product) errs only
+/// for an end within about 3e-13 rad of an extremum at these magnitudes
+/// (rounding of at most a few ulp of 1e3 in each of its four operations,
+/// and of π/2, π and 2π), so it too says false there: the same bits either
+/// way (the tests compare both on a million intervals, most near extrema).
+const CLEAR_OF_EXTREMUM: f64 = 1e-9;
+/// See [`CLEAR_OF_EXTREMUM`], rad: below π by far more than any rounding.
+const CLEAR_WIDTH_RAD: f64 = 3.0;
+/// See [`CLEAR_OF_EXTREMUM`], rad: a tube's headings are within a few turns.
+const CLEAR_MAGNITUDE_RAD: f64 = 1e3;
+
 /// A closed interval `[lo, hi]` with `lo <= hi`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Interval {
@@ -111,21 +128,34 @@ impl Interval {
         }
         let (s_lo, c_lo) = libm::sincos(self.lo);
         let (s_hi, c_hi) = libm::sincos(self.hi);
-        let range = |a: f64, b: f64, crest: f64, trough: f64| Self {
-            lo: if self.holds_phase(trough) {
+        // Where the ends' own values already show that no extremum lies
+        // inside, `holds_phase` (a division and a ceiling per extremum, four
+        // per call) is skipped; it would say false (`CLEAR_OF_EXTREMUM`).
+        let clear = self.lo.abs() < CLEAR_MAGNITUDE_RAD
+            && self.hi.abs() < CLEAR_MAGNITUDE_RAD
+            && self.hi - self.lo < CLEAR_WIDTH_RAD;
+        let one_sign = |a: f64, b: f64| {
+            (a > CLEAR_OF_EXTREMUM && b > CLEAR_OF_EXTREMUM)
+                || (a < -CLEAR_OF_EXTREMUM && b < -CLEAR_OF_EXTREMUM)
+        };
+        // sin's extrema are cos's zeros, and cos's sin's.
+        let no_sin_extremum = clear && one_sign(c_lo, c_hi);
+        let no_cos_extremum = clear && one_sign(s_lo, s_hi);
+        let range = |a: f64, b: f64, crest: f64, trough: f64, none: bool| Self {
+            lo: if !none && self.holds_phase(trough) {
                 -1.0
             } else {
                 a.min(b)
             },
-            hi: if self.holds_phase(crest) {
+            hi: if !none && self.holds_phase(crest) {
                 1.0
             } else {
                 a.max(b)
             },
         };
         (
-            range(s_lo, s_hi, FRAC_PI_2, -FRAC_PI_2),
-            range(c_lo, c_hi, 0.0, PI),
+            range(s_lo, s_hi, FRAC_PI_2, -FRAC_PI_2, no_sin_extremum),
+            range(c_lo, c_hi, 0.0, PI, no_cos_extremum),
         )
     }
 
@@ -211,6 +241,70 @@ mod tests {
                 (c.lo - shifted.lo).abs() < 1e-12 && (c.hi - shifted.hi).abs() < 1e-12,
                 "{lo}..{hi}"
             );
+        }
+    }
+
+    /// `sin_cos_range` as it was before it skipped the extremum test
+    /// (CLEAR_OF_EXTREMUM): every extremum tested.
+    fn sin_cos_range_tested(i: Interval) -> (Interval, Interval) {
+        if i.hi - i.lo >= TAU {
+            let all = Interval { lo: -1.0, hi: 1.0 };
+            return (all, all);
+        }
+        let (s_lo, c_lo) = libm::sincos(i.lo);
+        let (s_hi, c_hi) = libm::sincos(i.hi);
+        let range = |a: f64, b: f64, crest: f64, trough: f64| Interval {
+            lo: if i.holds_phase(trough) {
+                -1.0
+            } else {
+                a.min(b)
+            },
+            hi: if i.holds_phase(crest) { 1.0 } else { a.max(b) },
+        };
+        (
+            range(s_lo, s_hi, FRAC_PI_2, -FRAC_PI_2),
+            range(c_lo, c_hi, 0.0, PI),
+        )
+    }
+
+    #[test]
+    fn skipping_the_extremum_test_changes_no_bit() {
+        let mut x = 0x2545_f491_4f6c_dd1d_u64;
+        let mut next = move || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let extrema = [0.0, FRAC_PI_2, PI, -FRAC_PI_2];
+        for n in 0..1_000_000 {
+            // Ends anywhere, or within a few ulp to 1e-6 rad of an extremum
+            // k·π/2 (k up to ±600, past the skip's magnitude limit).
+            let near = |u: f64, v: f64, w: f64| {
+                let k = (u * 1300.0) as i64 - 650;
+                let base = extrema[(k.rem_euclid(4)) as usize] + TAU * (k.div_euclid(4) as f64);
+                base + (v - 0.5) * libm::pow(10.0, -6.0 - 10.0 * w)
+            };
+            let lo = match n % 3 {
+                0 => (next() - 0.5) * 40.0,
+                _ => near(next(), next(), next()),
+            };
+            let hi = match n % 4 {
+                0 => lo,
+                1 => near(
+                    (lo + 650.0 * FRAC_PI_2) / (1300.0 * FRAC_PI_2),
+                    next(),
+                    next(),
+                ),
+                _ => lo + next() * 3.5,
+            };
+            let i = Interval {
+                lo: lo.min(hi),
+                hi: lo.max(hi),
+            };
+            let (got, want) = (i.sin_cos_range(), sin_cos_range_tested(i));
+            let bits = |r: (Interval, Interval)| [r.0.lo, r.0.hi, r.1.lo, r.1.hi].map(f64::to_bits);
+            assert_eq!(bits(got), bits(want), "{i:?}");
         }
     }
 
