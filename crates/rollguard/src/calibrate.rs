@@ -123,7 +123,8 @@ through the platform's own controller), and says on each linear-graph
 constant why it stays PLACEHOLDER (no terminal voltage, unsigned currents).
 `powertrain` in --json; a section in the report.
 
-Not done yet (issue 4): the linear-graph constants, the speed error envelope.
+Not done yet (issue 11): the linear-graph motor constants (R, L, Kt, friction, traction), which need
+the motor terminal voltage and signed currents; --out keeps them PLACEHOLDER with the reason.
 ";
 
 /// The report's files whose names do not depend on the logs.
