@@ -47,7 +47,8 @@ OPTIONS:
                         last --log [default 0.53846, the wet-grass run's]
     --wheel-radius-m R  its controller's wheel radius, m [default 0.15875]
     --steps N           replay only the first N command steps of each log
-    --torque-nm T       wheel motor torque limit of the simulated Husky, N m [default 60]
+    --torque-nm T       wheel motor torque limit of the simulated Husky, N m, for the ride
+                        and the kinematics (the ride also runs 200 N m at mu >= 2) [default 60]
     --json              print one JSON object instead of tables
     -h, --help          print this help
 
@@ -331,10 +332,15 @@ fn ride(a: &Args) -> Result<Value> {
         .friction
         .iter()
         .flat_map(|&mu| {
-            let torques: &[f64] = if mu >= 2.0 { &[60.0, 200.0] } else { &[60.0] };
+            // --torque-nm's motors at every grip; at mu >= 2 also the paper's
+            // 200 N m (the judder regime that rejects its ride).
+            let mut torques = vec![a.torque_nm];
+            if mu >= 2.0 && a.torque_nm != 200.0 {
+                torques.push(200.0);
+            }
             torques
-                .iter()
-                .flat_map(move |&t| (0..RIDE_CASES.len()).map(move |k| (mu, t, k)))
+                .into_iter()
+                .flat_map(move |t| (0..RIDE_CASES.len()).map(move |k| (mu, t, k)))
         })
         .collect();
     let results = parallel(&jobs, |&(mu, torque, k)| {

@@ -1127,3 +1127,34 @@ fn the_shipped_jackal_calibration_is_the_fit_of_its_drive() {
     assert_eq!(code, 0, "{err}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// `simcheck --torque-nm` reaches the ride check too: it was taken for the
+/// kinematics only, and the ride silently ran the stock 60 N m motors.
+#[test]
+fn simcheck_ride_runs_the_motors_torque_nm_asks_for() {
+    let (code, out, err) = rollguard(&[
+        "simcheck",
+        "--checks",
+        "ride",
+        "--friction",
+        "1.2,3",
+        "--torque-nm",
+        "150",
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let j: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let cases = j["ride"]["cases"].as_array().cloned().unwrap_or_default();
+    let torques = |mu: f64| -> Vec<f64> {
+        let mut t: Vec<f64> = cases
+            .iter()
+            .filter(|c| c["friction"].as_f64() == Some(mu))
+            .filter_map(|c| c["wheel_torque_max_nm"].as_f64())
+            .collect();
+        t.dedup();
+        t
+    };
+    assert_eq!(torques(1.2), vec![150.0], "{j}");
+    // At mu 3 the paper's 200 N m as well.
+    assert_eq!(torques(3.0), vec![150.0, 200.0], "{j}");
+}
