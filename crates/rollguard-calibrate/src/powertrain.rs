@@ -813,16 +813,10 @@ mod tests {
         }
     }
 
-    #[test]
-    fn a_held_ramp_gives_its_slope_rise_and_dead_time_by_hand() {
-        // r = 0.5 m (exact in binary). 1 s at rest, then v = 1 m/s for 6 s.
-        // The encoder reads every 0.15 s from 0.05 s after the command:
-        // 0, 0, 0.3, 0.6, 0.9, 1.0 m/s at 0.05, 0.2, ..., 0.8 s (a 2 m/s²
-        // ramp from 0.2 s). First change at 0.35 s; the update before it
-        // (0.20 s) read 0. 10 %: 0.20 + (0.1/0.3)·0.15 = 0.25 s; 90 %:
-        // reached at 0.65 s. Rise 0.40 s, slope 0.8·1/0.4 = 2.0 m/s².
-        let r = 0.5;
-        let enc = [(0.35, 0.3), (0.5, 0.6), (0.65, 0.9), (0.8, 1.0)];
+    /// Rows at 20 Hz of 1 s at rest, then v = 1 m/s for 6 s, both wheels
+    /// reading `enc`'s (time after the command, m/s) values held between
+    /// them; and the options for wheel radius `r`.
+    fn held_speed_step(r: f64, enc: &[(f64, f64)]) -> (Vec<Row>, PowertrainOptions) {
         let mut rows = Vec::new();
         for k in 0..140 {
             let t = 0.05 * k as f64;
@@ -843,6 +837,20 @@ mod tests {
             wheel_radius_m: r,
             ..PowertrainOptions::default()
         };
+        (rows, opt)
+    }
+
+    #[test]
+    fn a_held_ramp_gives_its_slope_rise_and_dead_time_by_hand() {
+        // r = 0.5 m (exact in binary). 1 s at rest, then v = 1 m/s for 6 s.
+        // The encoder reads every 0.15 s from 0.05 s after the command:
+        // 0, 0, 0.3, 0.6, 0.9, 1.0 m/s at 0.05, 0.2, ..., 0.8 s (a 2 m/s²
+        // ramp from 0.2 s). First change at 0.35 s; the update before it
+        // (0.20 s) read 0. 10 %: 0.20 + (0.1/0.3)·0.15 = 0.25 s; 90 %:
+        // reached at 0.65 s. Rise 0.40 s, slope 0.8·1/0.4 = 2.0 m/s².
+        let r = 0.5;
+        let enc = [(0.35, 0.3), (0.5, 0.6), (0.65, 0.9), (0.8, 1.0)];
+        let (rows, opt) = held_speed_step(r, &enc);
         let f = fit(&rows, &opt);
         assert_eq!(f.steps.len(), 1);
         let s = &f.steps[0].speed;
@@ -876,26 +884,7 @@ mod tests {
             (3.95, 0.5),
             (4.1, 1.0),
         ];
-        let mut rows = Vec::new();
-        for k in 0..140 {
-            let t = 0.05 * k as f64;
-            let rel = t - 1.0;
-            let (cmd, step) = if rel < -1e-9 {
-                ((0.0, 0.0), None)
-            } else {
-                ((1.0, 0.0), Some(1))
-            };
-            let y = enc
-                .iter()
-                .rev()
-                .find(|(te, _)| rel >= te - 1e-9)
-                .map_or(0.0, |(_, y)| *y);
-            rows.push(row(t, cmd, (y / r, y / r), step));
-        }
-        let opt = PowertrainOptions {
-            wheel_radius_m: r,
-            ..PowertrainOptions::default()
-        };
+        let (rows, opt) = held_speed_step(r, &enc);
         let f = fit(&rows, &opt);
         let s = &f.steps[0].speed;
         assert!((s.slope_mps2.unwrap() - 2.0).abs() < 1e-9, "{s:?}");

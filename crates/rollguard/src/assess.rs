@@ -56,6 +56,27 @@ struct Args {
     json: bool,
 }
 
+impl Args {
+    /// The measured state and the proposed command the flags describe.
+    fn state_and_command(&self) -> (MeasuredState, Twist) {
+        let state = MeasuredState {
+            twist: Twist::new(self.v, self.w),
+            attitude: Attitude::new(self.slope_deg.to_radians(), self.heading_deg.to_radians()),
+            stamp_s: 0.0,
+        };
+        let proposed = Twist::new(self.cmd_v.unwrap_or(self.v), self.cmd_w.unwrap_or(self.w));
+        (state, proposed)
+    }
+
+    /// The inputs as `--json` echoes them.
+    fn input_json(&self, proposed: Twist) -> serde_json::Value {
+        json!({
+            "slope_deg": num(self.slope_deg), "heading_deg": num(self.heading_deg),
+            "v": num(self.v), "w": num(self.w), "cmd_v": num(proposed.v_mps), "cmd_w": num(proposed.w_radps),
+        })
+    }
+}
+
 fn parse(args: Vec<OsString>) -> Result<Option<Args>> {
     let mut p = lexopt::Parser::from_args(args);
     let (mut slope, mut heading, mut v, mut w) = (None, None, None, None);
@@ -139,21 +160,13 @@ fn run_baseline(a: &Args, name: &str) -> Result<()> {
         "tilt-stop" => Baseline::tilt_stop(),
         _ => Baseline::fasm(&loaded.platform),
     };
-    let state = MeasuredState {
-        twist: Twist::new(a.v, a.w),
-        attitude: Attitude::new(a.slope_deg.to_radians(), a.heading_deg.to_radians()),
-        stamp_s: 0.0,
-    };
-    let proposed = Twist::new(a.cmd_v.unwrap_or(a.v), a.cmd_w.unwrap_or(a.w));
+    let (state, proposed) = a.state_and_command();
     let d = policy.step(&state, proposed);
     if a.json {
         let mut obj = decision_json(&d);
         obj["platform"] = json!(loaded.name);
         obj["mode"] = json!(name);
-        obj["input"] = json!({
-            "slope_deg": num(a.slope_deg), "heading_deg": num(a.heading_deg),
-            "v": num(a.v), "w": num(a.w), "cmd_v": num(proposed.v_mps), "cmd_w": num(proposed.w_radps),
-        });
+        obj["input"] = a.input_json(proposed);
         println!("{obj}");
         return Ok(());
     }
@@ -195,12 +208,7 @@ pub fn run(args: Vec<OsString>) -> Result<()> {
     let settings = a.settings.resolve()?;
     let mut monitor = Monitor::new(loaded.platform, settings)
         .map_err(|e| UsageError(format!("platform {}: {e}", loaded.source)))?;
-    let state = MeasuredState {
-        twist: Twist::new(a.v, a.w),
-        attitude: Attitude::new(a.slope_deg.to_radians(), a.heading_deg.to_radians()),
-        stamp_s: 0.0,
-    };
-    let proposed = Twist::new(a.cmd_v.unwrap_or(a.v), a.cmd_w.unwrap_or(a.w));
+    let (state, proposed) = a.state_and_command();
     let d = monitor.step(0.0, &state, proposed);
     let s = monitor.settings();
     if a.json {
@@ -232,10 +240,7 @@ pub fn run(args: Vec<OsString>) -> Result<()> {
         obj["static_tip_worst_deg"] = json!({
             "left": num(worst[0]), "right": num(worst[1]), "front": num(worst[2]), "rear": num(worst[3]),
         });
-        obj["input"] = json!({
-            "slope_deg": num(a.slope_deg), "heading_deg": num(a.heading_deg),
-            "v": num(a.v), "w": num(a.w), "cmd_v": num(proposed.v_mps), "cmd_w": num(proposed.w_radps),
-        });
+        obj["input"] = a.input_json(proposed);
         println!("{obj}");
         return Ok(());
     }

@@ -256,20 +256,7 @@ fn simulated_drive_calibrates_into_the_file_a_campaign_monitor_uses() {
     std::fs::create_dir_all(&dir).unwrap();
     let bag = dir.join("drive.mcap");
     let fitted = dir.join("husky-sim.toml");
-    let drive = format!("{root}/scenarios/calibration-drive.toml");
-    let (code, _, err) = rollguard(&[
-        "sim",
-        "--scenario",
-        &drive,
-        "--trial",
-        "0",
-        "--monitor",
-        "off",
-        "--log",
-        bag.to_str().unwrap(),
-        "--json",
-    ]);
-    assert_eq!(code, 0, "{err}");
+    record_drive(&format!("{root}/scenarios/calibration-drive.toml"), &bag);
     let (code, out, err) = rollguard(&[
         "calibrate",
         bag.to_str().unwrap(),
@@ -1054,6 +1041,23 @@ fn assess_takes_the_baselines_as_modes_with_their_published_defaults() {
     assert!(err.contains("no --config or --period-s"), "{err}");
 }
 
+/// Records trial 0 of a calibration-drive scenario, unmonitored, into `bag`.
+fn record_drive(scenario: &str, bag: &std::path::Path) {
+    let (code, _, err) = rollguard(&[
+        "sim",
+        "--scenario",
+        scenario,
+        "--trial",
+        "0",
+        "--monitor",
+        "off",
+        "--log",
+        bag.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+}
+
 /// `platforms/{name}.toml` holds the turn bound and β of the fit `j`
 /// (`calibrate --json`), written exactly.
 fn assert_is_shipped_fit(root: &str, name: &str, j: &serde_json::Value) {
@@ -1087,19 +1091,10 @@ fn the_shipped_jackal_calibration_is_the_fit_of_its_drive() {
     let dir = std::env::temp_dir().join(format!("rollguard-jackal-cal-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let bag = dir.join("drive-jackal.mcap");
-    let (code, _, err) = rollguard(&[
-        "sim",
-        "--scenario",
+    record_drive(
         &format!("{root}/scenarios/calibration-drive-jackal.toml"),
-        "--trial",
-        "0",
-        "--monitor",
-        "off",
-        "--log",
-        bag.to_str().unwrap(),
-        "--json",
-    ]);
-    assert_eq!(code, 0, "{err}");
+        &bag,
+    );
     let (code, out, err) = rollguard(&[
         "calibrate",
         bag.to_str().unwrap(),
