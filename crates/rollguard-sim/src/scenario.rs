@@ -110,6 +110,10 @@ pub struct RawPlatformChoice {
 pub struct RawPhysics {
     pub dt_s: f64,
     pub solver_iterations: usize,
+    /// Projected-Gauss-Seidel sweeps per solver iteration (default
+    /// [`DEFAULT_PGS_ITERATIONS`]).
+    #[serde(default)]
+    pub pgs_iterations: Option<usize>,
     pub rollover_tilt_deg: f64,
     pub settle_s: f64,
 }
@@ -130,6 +134,10 @@ pub struct RawTerrain {
     #[serde(default)]
     pub start_grip_margin: Option<f64>,
 }
+
+/// `physics.pgs_iterations` when a scenario leaves it out: rapier's own
+/// default.
+pub const DEFAULT_PGS_ITERATIONS: usize = 1;
 
 /// Draws of a start heading before `terrain.start_static_index_max` gives up
 /// (and keeps the last draw).
@@ -522,6 +530,14 @@ impl Scenario {
             "in [1, 64]",
             ph.solver_iterations,
         )?;
+        let pgs_iterations = ph.pgs_iterations.unwrap_or(DEFAULT_PGS_ITERATIONS);
+        check(
+            path,
+            "physics.pgs_iterations",
+            (1..=64).contains(&pgs_iterations),
+            "in [1, 64]",
+            pgs_iterations,
+        )?;
         check(
             path,
             "physics.rollover_tilt_deg",
@@ -886,6 +902,7 @@ impl Scenario {
                 physics: PhysicsSettings {
                     dt_s: ph.dt_s,
                     solver_iterations: ph.solver_iterations,
+                    pgs_iterations,
                     friction,
                     slope_rad: slope.to_radians(),
                     wheel_torque_max_nm: e.torque_nm,

@@ -27,6 +27,12 @@ pub struct PhysicsSettings {
     pub dt_s: f64,
     /// Solver iterations per step.
     pub solver_iterations: usize,
+    /// Projected-Gauss-Seidel sweeps inside each solver iteration (rapier's
+    /// `num_internal_pgs_iterations`, its default 1). More sweeps converge
+    /// the stick-slip contacts of a skid turn: with 1, a tall payload's
+    /// high-grip turns throw the wheels off the ground far more than the
+    /// same model does with 2 or more (README "Simulator settings").
+    pub pgs_iterations: usize,
     /// Coulomb friction coefficient of ground and wheels.
     pub friction: f64,
     /// Slope inclination, rad.
@@ -173,6 +179,7 @@ impl World {
         let ip = &mut world.integration_parameters;
         ip.dt = settings.dt_s as f32;
         ip.num_solver_iterations = settings.solver_iterations.max(1);
+        ip.num_internal_pgs_iterations = settings.pgs_iterations.max(1);
         ip.friction_model = FrictionModel::Coulomb;
 
         let mu = settings.friction as f32;

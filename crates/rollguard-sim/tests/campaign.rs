@@ -91,6 +91,19 @@ fn bad_scenario_values_name_the_key() {
     assert!(e.contains("physics.dt_s") && e.contains("-1"), "{e}");
     let e = Scenario::parse(
         "bad",
+        &PAPER.replace(
+            "solver_iterations = 8",
+            "solver_iterations = 8\npgs_iterations = 0",
+        ),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("physics.pgs_iterations") && e.contains("[1, 64]") && e.contains('0'),
+        "{e}"
+    );
+    let e = Scenario::parse(
+        "bad",
         &PAPER.replace("slope_deg = [40.0, 40.0]", "slope_deg = [40.0, 30.0]"),
     )
     .unwrap_err()

@@ -7,6 +7,7 @@ fn settings(slope_deg: f64, friction: f64) -> PhysicsSettings {
     PhysicsSettings {
         dt_s: 0.001,
         solver_iterations: 8,
+        pgs_iterations: rollguard_sim::scenario::DEFAULT_PGS_ITERATIONS,
         friction,
         slope_rad: slope_deg.to_radians(),
         wheel_torque_max_nm: 60.0,

@@ -49,6 +49,10 @@ OPTIONS:
     --steps N           replay only the first N command steps of each log
     --torque-nm T       wheel motor torque limit of the simulated Husky, N m, for the ride
                         and the kinematics (the ride also runs 200 N m at mu >= 2) [default 60]
+    --solver-iterations N  solver iterations (substeps) per 1 ms step, as a
+                        scenario's physics.solver_iterations [default 8]
+    --pgs-iterations N  contact solver sweeps per iteration, as a scenario's
+                        physics.pgs_iterations [default: the scenarios' default]
     --json              print one JSON object instead of tables
     -h, --help          print this help
 
@@ -83,6 +87,8 @@ struct Args {
     logs: Vec<LogArg>,
     steps: Option<usize>,
     torque_nm: f64,
+    solver_iterations: usize,
+    pgs_iterations: usize,
     json: bool,
 }
 
@@ -95,6 +101,8 @@ fn parse(argv: Vec<OsString>) -> Result<Option<Args>> {
         logs: Vec::new(),
         steps: None,
         torque_nm: 60.0,
+        solver_iterations: 8,
+        pgs_iterations: rollguard_sim::scenario::DEFAULT_PGS_ITERATIONS,
         json: false,
     };
     while let Some(opt) = args::next(&mut p)? {
@@ -175,6 +183,8 @@ fn parse(argv: Vec<OsString>) -> Result<Option<Args>> {
                 }
                 a.torque_nm = t;
             }
+            "solver-iterations" => a.solver_iterations = iterations(&mut p, "solver-iterations")?,
+            "pgs-iterations" => a.pgs_iterations = iterations(&mut p, "pgs-iterations")?,
             "json" => a.json = true,
             "help" => {
                 print!("{HELP}");
@@ -186,10 +196,24 @@ fn parse(argv: Vec<OsString>) -> Result<Option<Args>> {
     Ok(Some(a))
 }
 
-fn physics(friction: f64, torque_nm: f64) -> PhysicsSettings {
+/// A whole number of solver iterations in [1, 64], as scenarios take them.
+fn iterations(p: &mut lexopt::Parser, name: &str) -> Result<usize> {
+    let n = args::number(p, name)?;
+    if !(n.is_finite() && (1.0..=64.0).contains(&n) && n.fract() == 0.0) {
+        return Err(UsageError(format!(
+            "--{name}: expected a whole number in [1, 64], found {n}"
+        ))
+        .into());
+    }
+    Ok(n as usize)
+}
+
+/// The physics every check runs: the scenarios' 1 ms step, `a`'s solver.
+fn physics(friction: f64, torque_nm: f64, a: &Args) -> PhysicsSettings {
     PhysicsSettings {
         dt_s: 0.001,
-        solver_iterations: 8,
+        solver_iterations: a.solver_iterations,
+        pgs_iterations: a.pgs_iterations,
         friction,
         slope_rad: 0.0,
         wheel_torque_max_nm: torque_nm,
@@ -202,7 +226,7 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
     let Some(a) = parse(argv)? else { return Ok(()) };
     let mut out = serde_json::Map::new();
     if a.checks.iter().any(|c| c == "statics") {
-        out.insert("statics".into(), statics(a.json)?);
+        out.insert("statics".into(), statics(&a)?);
     }
     if a.checks.iter().any(|c| c == "ride") {
         out.insert("ride".into(), ride(&a)?);
@@ -216,7 +240,8 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
     Ok(())
 }
 
-fn statics(quiet: bool) -> Result<Value> {
+fn statics(a: &Args) -> Result<Value> {
+    let quiet = a.json;
     let mut rows = Vec::new();
     if !quiet {
         println!("statics: slope at which the platform at rest tips, simulator vs atan(d/h), deg");
@@ -244,7 +269,7 @@ fn statics(quiet: bool) -> Result<Value> {
             let want = static_tip_angle_rad(&p, side).to_degrees();
             let got = static_tip_angle_deg(
                 &p,
-                physics(3.0, 60.0),
+                physics(3.0, 60.0, a),
                 f64::to_radians(yaw_deg),
                 (want - 6.0).max(0.0),
             );
@@ -347,7 +372,7 @@ fn ride(a: &Args) -> Result<Value> {
         let (_, v, w, class) = RIDE_CASES[k];
         let s: Vec<_> = drive_flat(
             &husky,
-            physics(mu, torque),
+            physics(mu, torque, a),
             &[(0.0, Twist::new(v, w))],
             12.0,
         )
@@ -570,7 +595,7 @@ fn kinematics_of(a: &Args, log: &LogArg) -> Result<Value> {
     }
     let frictions: Vec<f64> = a.friction.iter().copied().filter(|m| *m <= 2.0).collect();
     let sims = parallel(&frictions, |&mu| {
-        let samples = drive_flat(&husky, physics(mu, a.torque_nm), &commands, end_s + 0.5);
+        let samples = drive_flat(&husky, physics(mu, a.torque_nm, a), &commands, end_s + 0.5);
         steps
             .iter()
             .map(|s| {
