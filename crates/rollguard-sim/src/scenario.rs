@@ -135,9 +135,12 @@ pub struct RawTerrain {
     pub start_grip_margin: Option<f64>,
 }
 
-/// `physics.pgs_iterations` when a scenario leaves it out: rapier's own
-/// default.
-pub const DEFAULT_PGS_ITERATIONS: usize = 1;
+/// `physics.pgs_iterations` when a scenario leaves it out. Rapier's own
+/// default is 1; on the flat mu 1.2 calibration drive the simulated mast
+/// Husky spends 208 of 3,600 ticks airborne with 1, 91 with 2, 44 with 4,
+/// 11 with 8 and 1 with 16 (8 sweeps at half the step: 10), while the stock
+/// Husky's ride and turn rates barely move (README "Simulator settings").
+pub const DEFAULT_PGS_ITERATIONS: usize = 8;
 
 /// Draws of a start heading before `terrain.start_static_index_max` gives up
 /// (and keeps the last draw).

@@ -75,6 +75,10 @@ pub fn drive_flat(
     out
 }
 
+/// How long [`static_tip_angle_deg`] holds the vehicle on its start slope
+/// before ramping, s.
+pub const STATIC_SETTLE_S: f64 = 2.0;
+
 /// The slope at which `platform`, at rest with its wheels held and facing
 /// `yaw_rad` from the fall line, tips (one side's or end's wheels leave the
 /// ground: chassis tilt past 3° from the slope), found by ramping the slope
@@ -90,7 +94,10 @@ pub fn static_tip_angle_deg(
         ..physics
     };
     let mut w = World::new(platform, physics, yaw_rad);
-    for _ in 0..((0.5 / physics.dt_s).round() as usize) {
+    // Settle before the ramp: set down 2 mm above a steep slope, the top-box
+    // Jackal rocks up to 2.6 deg (5.4 deg with two substeps) for under 1 s,
+    // and a ramp started inside that swing reads it as a tip.
+    for _ in 0..((STATIC_SETTLE_S / physics.dt_s).round() as usize) {
         w.step();
     }
     let step_deg = physics.dt_s; // 1°/s

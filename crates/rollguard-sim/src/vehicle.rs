@@ -28,10 +28,11 @@ pub struct PhysicsSettings {
     /// Solver iterations per step.
     pub solver_iterations: usize,
     /// Projected-Gauss-Seidel sweeps inside each solver iteration (rapier's
-    /// `num_internal_pgs_iterations`, its default 1). More sweeps converge
+    /// `num_internal_pgs_iterations`, its default 1; the scenarios' default
+    /// is [`crate::scenario::DEFAULT_PGS_ITERATIONS`]). More sweeps converge
     /// the stick-slip contacts of a skid turn: with 1, a tall payload's
     /// high-grip turns throw the wheels off the ground far more than the
-    /// same model does with 2 or more (README "Simulator settings").
+    /// same model does with 8 or 16 (README "Simulator settings").
     pub pgs_iterations: usize,
     /// Coulomb friction coefficient of ground and wheels.
     pub friction: f64,

@@ -91,10 +91,7 @@ fn bad_scenario_values_name_the_key() {
     assert!(e.contains("physics.dt_s") && e.contains("-1"), "{e}");
     let e = Scenario::parse(
         "bad",
-        &PAPER.replace(
-            "solver_iterations = 8",
-            "solver_iterations = 8\npgs_iterations = 0",
-        ),
+        &PAPER.replace("pgs_iterations = 8", "pgs_iterations = 0"),
     )
     .unwrap_err()
     .to_string();
@@ -279,7 +276,7 @@ fn determinism_golden_of_the_first_paper_trial() {
     assert_eq!((got.0, got.1.as_str(), got.2.as_str(), got.3), want);
 }
 
-const GOLDEN: (bool, &str, &str, u64) = (false, "14.466613", "17.003801", 9940);
+const GOLDEN: (bool, &str, &str, u64) = (true, "13.798394", "76.555255", 9620);
 
 #[test]
 fn recorded_bag_reads_back_with_every_topic() {
@@ -352,21 +349,34 @@ fn a_trial_keeps_its_identity_when_only_some_trials_run() {
 
 /// Issue 14: the baselines run in the loop as written. On the paper's 40 deg
 /// slope at (1 m/s, 2 rad/s): ArduPilot's 0.6 g cap is 5.88 rad/s below
-/// 1 m/s, so it never acts and the run is the unmonitored one; the 10 deg
+/// 1 m/s, so it acts only once the chassis tumbles (measured: 2 % of
+/// ticks, all after the unmonitored run's chassis passed 30 deg); the 10 deg
 /// tilt stop never lets the vehicle move. The gravity-only force-angle
 /// measure (static tip 48.9 deg on the Husky's weak side) acts only when
 /// the sensed attitude, the plane plus the chassis rocking up to 17 deg on
 /// its tyres, passes the static tip: then its scale is 0, a hard stop
-/// (measured 2026-12-16: 23 % of ticks, max tilt 23.7 deg against 17.0
-/// unmonitored; neither rolls).
+/// (measured 2026-12-17 with 8 contact sweeps: this trial rolls unmonitored,
+/// 76.6 deg; fasm's stops keep it upright, rocking to 16.5 deg. With one
+/// sweep neither rolled and fasm rocked further than the unmonitored run).
 #[test]
 fn the_baselines_run_in_the_loop_as_their_policies_say() {
     let s = small_paper(1);
     let run = |m| run_trial(&spec_for(&s, &s.trials[0], m, false)).unwrap();
     let off = run(MonitorChoice::Off);
     let lat = run(MonitorChoice::LateralAccel);
-    assert_eq!(lat.intervention_fraction, 0.0);
-    assert_eq!((lat.rolled, lat.distance_m), (off.rolled, off.distance_m));
+    // Passive while the chassis is upright: its first change of the command
+    // comes only as the unmonitored chassis goes over (within 0.5 s of its
+    // rollover), too late to change the outcome.
+    let rolled_s = off.roll_time_s.unwrap_or(f64::INFINITY);
+    if let Some(first) = lat.onsets.first() {
+        assert!(
+            first.t_s >= rolled_s - 0.5,
+            "lateral-accel acted at {} s, the unmonitored chassis rolled at {rolled_s} s (max tilt {})",
+            first.t_s,
+            off.max_tilt_deg
+        );
+    }
+    assert_eq!(lat.rolled, off.rolled);
     let tilt = run(MonitorChoice::TiltStop);
     assert!(
         tilt.intervention_fraction > 0.99,
@@ -385,8 +395,12 @@ fn the_baselines_run_in_the_loop_as_their_policies_say() {
         fasm.intervention_fraction
     );
     assert!(
-        fasm.max_tilt_deg > off.max_tilt_deg,
-        "its hard stops rock the chassis further"
+        off.rolled && !fasm.rolled && fasm.max_tilt_deg > 10.0,
+        "fasm: rolled {} max tilt {:.1}; off: rolled {} max tilt {:.1}",
+        fasm.rolled,
+        fasm.max_tilt_deg,
+        off.rolled,
+        off.max_tilt_deg
     );
 }
 

@@ -22,7 +22,7 @@ fn run(s: &Scenario, trial: usize, mode: MonitorChoice) -> TrialResult {
 /// Until its first onset a monitored run passes every command unchanged, so
 /// it is the unmonitored run tick for tick; the first onset's branch is
 /// therefore the unmonitored run from there on, and must roll exactly where
-/// and when that one did. Trial 70 of the paper campaign, (1 m/s, 2 rad/s),
+/// and when that one did. Trial 71 of the paper campaign, (1 m/s, 2 rad/s),
 /// rolls unmonitored.
 #[test]
 fn the_first_onset_of_a_trial_that_rolls_unmonitored_is_scored_needed_at_its_rollover() {
@@ -33,15 +33,15 @@ fn the_first_onset_of_a_trial_that_rolls_unmonitored_is_scored_needed_at_its_rol
         horizon_s: 10.0,
         ..CounterfactualSettings::DEFAULT
     };
-    let off = run(&s, 70, MonitorChoice::Off);
+    let off = run(&s, 71, MonitorChoice::Off);
     assert!(
         off.rolled,
-        "trial 70 no longer rolls unmonitored: pick another"
+        "trial 71 no longer rolls unmonitored: pick another"
     );
     assert!(off.onsets.is_empty());
     let roll_s = off.roll_time_s.unwrap();
     let mode = MonitorChoice::Brake;
-    let r = run(&s, 70, mode);
+    let r = run(&s, 71, mode);
     assert!(!r.rolled, "{mode:?} rolled");
     let first = r.onsets.first().expect("the monitor intervened");
     let cf = first.counterfactual.expect("scored");
@@ -66,7 +66,7 @@ fn the_first_onset_of_a_trial_that_rolls_unmonitored_is_scored_needed_at_its_rol
     assert!(r.onsets.iter().all(|o| o.counterfactual.is_some()));
     let mut unscored = s.clone();
     unscored.score_interventions = false;
-    let plain = run(&unscored, 70, mode);
+    let plain = run(&unscored, 71, mode);
     assert_eq!(plain.distance_m.to_bits(), r.distance_m.to_bits());
     assert_eq!(plain.intervening_ticks, r.intervening_ticks);
     assert_eq!(plain.onsets.len(), r.onsets.len());
@@ -107,7 +107,7 @@ fn onsets_where_nothing_could_roll_are_scored_needless() {
 /// 1-s branches to keep CI short.
 fn small_scored() -> Scenario {
     let mut s = paper();
-    s.trials.retain(|t| [60, 70].contains(&t.index));
+    s.trials.retain(|t| [60, 71].contains(&t.index));
     s.counterfactual.horizon_s = 1.0;
     s
 }
@@ -165,8 +165,8 @@ fn summary_json_carries_the_scores_with_sane_values() {
             .unwrap_or_else(|| panic!("{mode}: {k} = {}", m[k]))
     };
     let needed = f("needed_fraction");
-    // (Trial 70 rolls unmonitored 3.84 s after brake's first onset,
-    // beyond these 1-s branches: 0 needed is possible here.)
+    // (Trial 71 rolls unmonitored at 4.56 s, beyond a 1-s branch from an
+    // early onset: 0 needed is possible here.)
     assert!((0.0..=1.0).contains(&needed), "{needed}");
     assert!(f("needed_fraction_upper_95") > 0.0);
     assert!(f("needed_fraction_lower_95") <= needed && needed <= f("needed_fraction_upper_95"));
