@@ -77,12 +77,23 @@ pub fn drive_flat(
 
 /// How long [`static_tip_angle_deg`] holds the vehicle on its start slope
 /// before ramping, s.
-pub const STATIC_SETTLE_S: f64 = 2.0;
+pub const STATIC_SETTLE_S: f64 = 1.0;
+
+/// How fast [`static_tip_angle_deg`] tilts the plane from flat to its start
+/// slope, deg/s.
+pub const STATIC_TILT_TO_START_DEG_PER_S: f64 = 10.0;
 
 /// The slope at which `platform`, at rest with its wheels held and facing
 /// `yaw_rad` from the fall line, tips (one side's or end's wheels leave the
 /// ground: chassis tilt past 3° from the slope), found by ramping the slope
 /// up by 1°/s from `start_deg`, deg; NaN if it never tips below 75°.
+///
+/// The vehicle is set down on flat ground and the plane tilted to
+/// `start_deg` at [`STATIC_TILT_TO_START_DEG_PER_S`], not set down on the
+/// slope: set down 2 mm above a 34.8° side slope (6° below its tip angle),
+/// the top-box Jackal with 8 contact sweeps can rock over and roll off
+/// (the drop of its 37 kg is 0.7 J), and whether it does flips with the
+/// start slope's last digits.
 pub fn static_tip_angle_deg(
     platform: &Platform,
     physics: PhysicsSettings,
@@ -90,18 +101,24 @@ pub fn static_tip_angle_deg(
     start_deg: f64,
 ) -> f64 {
     let physics = PhysicsSettings {
-        slope_rad: start_deg.to_radians(),
+        slope_rad: 0.0,
         ..physics
     };
     let mut w = World::new(platform, physics, yaw_rad);
-    // Settle before the ramp: set down 2 mm above a steep slope, the top-box
-    // Jackal rocks up to 2.6 deg (5.4 deg with two substeps) for under 1 s,
-    // and a ramp started inside that swing reads it as a tip.
+    for _ in 0..((0.5 / physics.dt_s).round() as usize) {
+        w.step();
+    }
+    let mut slope = 0.0;
+    while slope < start_deg {
+        slope = (slope + STATIC_TILT_TO_START_DEG_PER_S * physics.dt_s).min(start_deg);
+        w.set_slope(slope.to_radians());
+        w.step();
+    }
     for _ in 0..((STATIC_SETTLE_S / physics.dt_s).round() as usize) {
         w.step();
     }
     let step_deg = physics.dt_s; // 1°/s
-    let mut slope = start_deg;
+    slope = start_deg;
     while slope < 75.0 {
         w.set_slope(slope.to_radians());
         w.step();

@@ -62,6 +62,25 @@ fn static_pitch_over_matches_the_axle_angle_at_both_ends() {
     assert!((rear - want).abs() < 2.0, "rear {rear} vs {want}");
 }
 
+/// Regression: set down 2 mm above a 34.805° side slope (6° below its
+/// 40.8° tip angle), the top-box Jackal with 8 contact sweeps rocked over
+/// and rolled off before the ramp began, and `simcheck` reported its static
+/// tip angle 6° low. The check now sets the vehicle down flat and tilts the
+/// plane to the start.
+#[test]
+fn a_static_tip_angle_does_not_depend_on_where_the_ramp_starts() {
+    let p = rollguard_config::load_platform("jackal-top-box")
+        .unwrap()
+        .platform;
+    let want = static_tip_angle_rad(&p, Side::Right).to_degrees();
+    let got = tip_angle_of(&p, 90.0, want - 6.0);
+    println!(
+        "top-box Jackal right: {got:.2} (analytic {want:.2}, ramp from {:.3})",
+        want - 6.0
+    );
+    assert!((got - want).abs() < 1.5, "right {got} vs {want}");
+}
+
 use rollguard_core::Twist;
 use rollguard_sim::controller::DiffDrive;
 
