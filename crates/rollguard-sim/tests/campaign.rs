@@ -197,7 +197,8 @@ fn small_campaign_unmonitored_rolls_and_the_monitored_vehicle_never_rolls_sidewa
 /// Issue 9's CI slice of the field campaign (`scenarios/field.toml`, real
 /// grips 0.5–1.2, payloads perturbed within their declared uncertainty,
 /// sensor noise): the first two trials of each of its seven platforms.
-/// Unmonitored, four of the fourteen roll (2026-12-16); brake and limit let
+/// Unmonitored, four of the fourteen roll (2026-12-16, and with 8 contact
+/// sweeps since 2026-12-17); brake and limit let
 /// none roll, of any kind. The full campaign (210 trials) is a documented
 /// command (README "Field campaign").
 #[test]
