@@ -135,6 +135,10 @@ pub struct RawTerrain {
     pub start_grip_margin: Option<f64>,
 }
 
+/// The most `physics.solver_iterations` and `physics.pgs_iterations` a
+/// scenario may ask for (each is at least 1).
+pub const MAX_ITERATIONS: usize = 64;
+
 /// `physics.pgs_iterations` when a scenario leaves it out. Rapier's own
 /// default is 1; on the flat mu 1.2 calibration drive the simulated mast
 /// Husky spends 208 of 3,600 ticks airborne with 1, 91 with 2, 44 with 4,
@@ -529,7 +533,7 @@ impl Scenario {
         check(
             path,
             "physics.solver_iterations",
-            (1..=64).contains(&ph.solver_iterations),
+            (1..=MAX_ITERATIONS).contains(&ph.solver_iterations),
             "in [1, 64]",
             ph.solver_iterations,
         )?;
@@ -537,7 +541,7 @@ impl Scenario {
         check(
             path,
             "physics.pgs_iterations",
-            (1..=64).contains(&pgs_iterations),
+            (1..=MAX_ITERATIONS).contains(&pgs_iterations),
             "in [1, 64]",
             pgs_iterations,
         )?;

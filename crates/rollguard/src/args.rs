@@ -56,6 +56,18 @@ pub fn string(p: &mut lexopt::Parser, option: &str) -> Result<String> {
         .map_err(|v| UsageError(format!("--{option}: not valid UTF-8: {v:?}")).into())
 }
 
+/// The value of the current option as a whole number > 0.
+pub fn positive_int(p: &mut lexopt::Parser, option: &str) -> Result<usize> {
+    let s = string(p, option)?;
+    match s.parse::<usize>() {
+        Ok(n) if n > 0 => Ok(n),
+        _ => Err(UsageError(format!(
+            "--{option}: expected a whole number > 0, found `{s}`"
+        ))
+        .into()),
+    }
+}
+
 /// The value of the current option as a number. `nan` and `inf` parse (the
 /// monitor is expected to handle them); words do not.
 pub fn number(p: &mut lexopt::Parser, option: &str) -> Result<f64> {

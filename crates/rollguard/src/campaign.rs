@@ -255,17 +255,6 @@ fn parse_modes(s: &str) -> Result<Vec<MonitorChoice>> {
     Ok(modes)
 }
 
-fn positive_int(p: &mut lexopt::Parser, name: &str) -> Result<usize> {
-    let s = args::string(p, name)?;
-    match s.parse::<usize>() {
-        Ok(n) if n > 0 => Ok(n),
-        _ => Err(UsageError(format!(
-            "--{name}: expected a whole number > 0, found `{s}`"
-        ))
-        .into()),
-    }
-}
-
 /// The build identity shards record and merge checks: the version, the git
 /// commit the binary was built from (if it was built in a checkout) and the
 /// profile.
@@ -320,8 +309,8 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
                 counterfactual = true;
             }
             "monitor" => modes = parse_modes(&args::string(&mut p, "monitor")?)?,
-            "trials" => trials = Some(positive_int(&mut p, "trials")?),
-            "jobs" => jobs = Some(positive_int(&mut p, "jobs")?),
+            "trials" => trials = Some(args::positive_int(&mut p, "trials")?),
+            "jobs" => jobs = Some(args::positive_int(&mut p, "jobs")?),
             "out" => out = Some(PathBuf::from(p.value()?)),
             "json" => as_json = true,
             "help" => {

@@ -21,6 +21,7 @@ use rollguard_calibrate::log::{fresh_poses, read_csv, step_runs, ColumnMap, Row}
 use rollguard_core::rollover::static_tip_angle_rad;
 use rollguard_core::{Side, Twist};
 use rollguard_sim::ride::{read_reference, ride_statistics, ClassRide, RideClass};
+use rollguard_sim::scenario::{DEFAULT_PGS_ITERATIONS, MAX_ITERATIONS};
 use rollguard_sim::simcheck::{drive_flat, static_tip_angle_deg};
 use rollguard_sim::vehicle::PhysicsSettings;
 use serde_json::{json, Value};
@@ -102,7 +103,7 @@ fn parse(argv: Vec<OsString>) -> Result<Option<Args>> {
         steps: None,
         torque_nm: 60.0,
         solver_iterations: 8,
-        pgs_iterations: rollguard_sim::scenario::DEFAULT_PGS_ITERATIONS,
+        pgs_iterations: DEFAULT_PGS_ITERATIONS,
         json: false,
     };
     while let Some(opt) = args::next(&mut p)? {
@@ -163,16 +164,7 @@ fn parse(argv: Vec<OsString>) -> Result<Option<Args>> {
                     last.wheel_radius_m = x;
                 }
             }
-            "steps" => {
-                let n = args::number(&mut p, "steps")?;
-                if !(n.is_finite() && n >= 1.0 && n.fract() == 0.0) {
-                    return Err(UsageError(format!(
-                        "--steps: expected a whole number >= 1, found {n}"
-                    ))
-                    .into());
-                }
-                a.steps = Some(n as usize);
-            }
+            "steps" => a.steps = Some(args::positive_int(&mut p, "steps")?),
             "torque-nm" => {
                 let t = args::number(&mut p, "torque-nm")?;
                 if !(t.is_finite() && t > 0.0 && t <= 1000.0) {
@@ -196,16 +188,16 @@ fn parse(argv: Vec<OsString>) -> Result<Option<Args>> {
     Ok(Some(a))
 }
 
-/// A whole number of solver iterations in [1, 64], as scenarios take them.
+/// A number of solver iterations within what scenarios take.
 fn iterations(p: &mut lexopt::Parser, name: &str) -> Result<usize> {
-    let n = args::number(p, name)?;
-    if !(n.is_finite() && (1.0..=64.0).contains(&n) && n.fract() == 0.0) {
+    let n = args::positive_int(p, name)?;
+    if n > MAX_ITERATIONS {
         return Err(UsageError(format!(
-            "--{name}: expected a whole number in [1, 64], found {n}"
+            "--{name}: expected at most {MAX_ITERATIONS}, found {n}"
         ))
         .into());
     }
-    Ok(n as usize)
+    Ok(n)
 }
 
 /// The physics every check runs: the scenarios' 1 ms step, `a`'s solver.
