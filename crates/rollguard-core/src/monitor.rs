@@ -760,8 +760,8 @@ impl<M: MotionModel> Monitor<M> {
         // command asks for more speed that way, the "stop" speeds up toward
         // it instead (`Ramps::drive_under_cg`): every path below that
         // brakes outputs this.
-        let recovery = scene.ramps.drive_under_cg(proposed.v_mps);
-        let stop = recovery.unwrap_or_else(|| scene.ramps.stop());
+        let mut recovery = scene.ramps.drive_under_cg(proposed.v_mps);
+        let mut stop = recovery.unwrap_or_else(|| scene.ramps.stop());
         let cand = self.command_tube(scene, state.twist, cmd);
         let cand_ok = cand.ok(rho_max);
         // Safeable needs the envelope; the candidate check guards against a
@@ -773,7 +773,27 @@ impl<M: MotionModel> Monitor<M> {
         let brake = if cand_ok {
             None
         } else {
-            Some(self.command_tube(scene, state.twist, stop))
+            let b = self.command_tube(scene, state.twist, stop);
+            match recovery {
+                // Speeding up is the answer only where the check vouches for
+                // it, or where the plain stop fails too (there it is the
+                // manoeuvre that kept paper-40deg trial 75 upright). Where it
+                // fails and the plain stop passes, the stop is output: the
+                // state is recoverable and every output from a recoverable
+                // state must pass.
+                Some(_) if !b.ok(rho_max) => {
+                    let plain = scene.ramps.stop();
+                    let p = self.command_tube(scene, state.twist, plain);
+                    if p.ok(rho_max) {
+                        recovery = None;
+                        stop = plain;
+                        Some(p)
+                    } else {
+                        Some(b)
+                    }
+                }
+                _ => Some(b),
+            }
         };
         let class = match brake {
             None if env_ok => Class::Safeable,

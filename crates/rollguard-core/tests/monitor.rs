@@ -603,6 +603,47 @@ fn a_husky_pitching_over_its_front_axle_is_driven_under_its_cg_not_braked() {
     }
 }
 
+/// Regression (property `every_output_from_a_recoverable_state_keeps_it_recoverable`,
+/// CI at stop 22): a Jackal moving at 0.604 m/s, 61° off the fall line of a
+/// 44.3° slope, where its end-safe deceleration is zero. Its controlled stop
+/// (hold the speed, no turn) passes the check, so the state is recoverable;
+/// the drive-under-CG recovery toward a 1.36 m/s command (0.775 m/s) peaks
+/// at 0.804 on the front, over ρ_max = 0.8, and was output anyway. Speeding
+/// up now replaces the stop only where the check vouches for it or the
+/// plain stop fails too.
+#[test]
+fn a_speed_up_recovery_the_check_rejects_never_replaces_a_stop_it_accepts() {
+    for mode in [Mode::Brake, Mode::Limit] {
+        let p = presets::jackal();
+        let l = p.limits;
+        let s = |t| {
+            state(
+                44.25539876770042,
+                61.070381402827245,
+                0.3020680325817215 * l.v_max_mps,
+                -0.5039586405714955 * l.w_max_radps,
+                t,
+            )
+        };
+        let mut m = jackal(mode);
+        m.step(0.0, &s(0.0), Twist::ZERO);
+        let fast = Twist::new(0.6808972226199492 * l.v_max_mps, 0.0);
+        assert!(m.is_recoverable(0.02, &s(0.02)));
+        let speed_up = m.assess_command(&s(0.02), Twist::new(0.7745936830694672, 0.0));
+        assert!(
+            !speed_up.ok,
+            "the recovery this test guards against now passes: {speed_up:?}"
+        );
+        let d = m.step(0.02, &s(0.02), fast);
+        assert_ne!(d.reason, Reason::DriveUnderCg, "{mode:?}: {d:?}");
+        assert!(m.assess_command(&s(0.02), d.output).ok, "{mode:?}: {d:?}");
+        if mode == Mode::Brake {
+            // The plain stop: it holds the speed, never raises it.
+            assert!(d.output.v_mps <= 0.3020680325817215 * l.v_max_mps, "{d:?}");
+        }
+    }
+}
+
 /// Issue 16 item 3: past the limit the monitor braked every command, even
 /// one that would have lowered the risk. A Husky standing 10° off the fall
 /// line of 48° (grip guaranteed 1.5, so a stop is possible) is past ρ_max on
