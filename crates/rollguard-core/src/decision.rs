@@ -79,6 +79,8 @@ pub enum Field {
     CommandTurnRate,
     /// The IMU's specific force (measured-load observer).
     SpecificForce,
+    /// The gyro's yaw rate (`Monitor::observe_yaw_rate`).
+    YawRate,
 }
 
 impl Field {
@@ -94,6 +96,7 @@ impl Field {
             Field::CommandSpeed => "command.v_mps",
             Field::CommandTurnRate => "command.w_radps",
             Field::SpecificForce => "imu.specific_force_mps2",
+            Field::YawRate => "imu.yaw_rate_radps",
         }
     }
 }

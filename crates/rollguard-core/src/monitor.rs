@@ -31,6 +31,11 @@ pub const COMMAND_REFUSE_FACTOR: f64 = 10.0;
 /// sensor fault.
 pub const SPECIFIC_FORCE_MAX_MPS2: f64 = 16.0 * G_MPS2;
 
+/// Largest plausible magnitude of the gyro's yaw rate, rad/s: ±2000 °/s
+/// (34.9 rad/s), the widest full-scale range of common MEMS gyros. A larger
+/// sample is a sensor fault.
+pub const YAW_RATE_MAX_RADPS: f64 = 35.0;
+
 /// How much lower than the controlled stop's a command's final index must
 /// be, in an unsafe state, for the command to count as lowering the risk
 /// (`Reason::RiskLowering`): a thousandth of the index, far above the
@@ -119,6 +124,10 @@ struct Memory {
     lateral_force: Option<(f64, f64)>,
     /// Why the last specific-force sample was rejected, if it was.
     force_fault: Option<Reason>,
+    /// The gyro's latest yaw rate: (its time stamp, s; rad/s).
+    gyro_yaw: Option<(f64, f64)>,
+    /// Why the last gyro sample was rejected, if it was.
+    gyro_fault: Option<Reason>,
 }
 
 /// The rollover monitor.
@@ -233,6 +242,45 @@ impl<M: MotionModel> Monitor<M> {
         Ok(())
     }
 
+    /// Tells the monitor the gyro's yaw rate (rad/s, about the body's z
+    /// axis, + counter-clockwise seen from above, as `w_radps`) measured at
+    /// `stamp_s` (the clock of the state's stamps).
+    ///
+    /// The measured state's turn rate comes from wheel odometry, which sees
+    /// only the wheels: a chassis that slews while its wheels stop (a braked
+    /// skid turn on a slope, a hop) reads near zero there. Where the latest
+    /// gyro sample is within the state's age limit of the state's stamp,
+    /// every tube starts from the whole span between the odometry's and the
+    /// gyro's yaw rate, so the check covers both (in a skid turn odometry
+    /// reads more than the chassis turns, in a slide less). Without samples
+    /// the check is as before. A non-finite sample, or one beyond
+    /// [`YAW_RATE_MAX_RADPS`], is rejected (the reason is returned for the
+    /// caller to count) and makes the next `step`s fail safe until a
+    /// plausible one arrives. An older sample than the latest is skipped.
+    pub fn observe_yaw_rate(&mut self, stamp_s: f64, yaw_rate_radps: f64) -> Result<(), Reason> {
+        let fault = if !stamp_s.is_finite() || !yaw_rate_radps.is_finite() {
+            Some(Reason::NonFinite(Field::YawRate))
+        } else if yaw_rate_radps.abs() > YAW_RATE_MAX_RADPS {
+            Some(Reason::OutOfRange {
+                field: Field::YawRate,
+                value: yaw_rate_radps,
+                limit: YAW_RATE_MAX_RADPS,
+            })
+        } else {
+            None
+        };
+        if let Some(reason) = fault {
+            self.memory.gyro_fault = Some(reason);
+            self.memory.gyro_yaw = None;
+            return Err(reason);
+        }
+        self.memory.gyro_fault = None;
+        if self.memory.gyro_yaw.is_none_or(|(t, _)| stamp_s > t) {
+            self.memory.gyro_yaw = Some((stamp_s, yaw_rate_radps));
+        }
+        Ok(())
+    }
+
     /// One decision tick at time `now_s` (any monotonic clock, s).
     ///
     /// A proposed command beyond the platform's limits is saturated to them
@@ -257,7 +305,7 @@ impl<M: MotionModel> Monitor<M> {
         if let Err(reason) = self.check_state(now_s, state) {
             return self.fail_safe(now_s, reason, state);
         }
-        if let Some(reason) = self.memory.force_fault {
+        if let Some(reason) = self.memory.force_fault.or(self.memory.gyro_fault) {
             return self.fail_safe(now_s, reason, state);
         }
         if let Some(prev) = self.memory.last_now_s {
@@ -519,10 +567,16 @@ impl<M: MotionModel> Monitor<M> {
                 .map(|(t, out)| (now_s - t, out.v_mps)),
             self.settings.period_s,
         );
+        // The gyro's yaw rate, where it is fresh and differs.
+        let gyro_w_radps = self.memory.gyro_yaw.and_then(|(t, w)| {
+            let age_ok = self.settings.max_state_age_s <= 0.0
+                || (state.stamp_s - t).abs() <= self.settings.max_state_age_s;
+            (age_ok && w != state.twist.w_radps).then_some(w)
+        });
         let ramps = Ramps::new(
             &self.index,
             &self.platform,
-            self.stop_pull_range(state, G_MPS2 * sa),
+            self.stop_pull_range(state, gyro_w_radps, G_MPS2 * sa),
             ca,
             self.settings.rho_max,
             start,
@@ -547,6 +601,7 @@ impl<M: MotionModel> Monitor<M> {
             yaw_energy: self.yaw_energy,
             energy_floor_j: Scene::energy_floor(&self.yaw_energy, G_MPS2 * sa, ca),
             first: None,
+            gyro_w_radps,
         };
         // The measured-load observer: what the IMU says pushes toward a side
         // beyond the model's v·ω + g·sin α·sin δ at the measured state. A
@@ -575,7 +630,8 @@ impl<M: MotionModel> Monitor<M> {
         if self.settings.mode == Mode::Paper {
             scene
         } else {
-            scene.with_first(state.twist.v_mps, state.twist.w_radps)
+            let w0 = scene.start_w(state.twist.w_radps);
+            scene.with_first(state.twist.v_mps, w0)
         }
     }
 
@@ -586,8 +642,14 @@ impl<M: MotionModel> Monitor<M> {
     /// heading alone can be end-safe there and pitch the vehicle over once
     /// the turn has swung its nose downhill (a 40° Husky spinning at
     /// 2 rad/s sweeps 24–38° while it stops).
-    fn stop_pull_range(&self, state: &MeasuredState, lateral_gravity_mps2: f64) -> Interval {
+    fn stop_pull_range(
+        &self,
+        state: &MeasuredState,
+        gyro_w_radps: Option<f64>,
+        lateral_gravity_mps2: f64,
+    ) -> Interval {
         let w = state.twist.w_radps;
+        let (w_lo, w_hi) = gyro_w_radps.map_or((w, w), |g| (w.min(g), w.max(g)));
         let e_w = self
             .platform
             .error_bounds
@@ -600,8 +662,8 @@ impl<M: MotionModel> Monitor<M> {
         let h = state.attitude.heading_from_fall_line_rad;
         // Every heading from now to the end of the sweep.
         let c = Interval {
-            lo: h + swept(w - e_w).min(0.0),
-            hi: h + swept(w + e_w).max(0.0),
+            lo: h + swept(w_lo - e_w).min(0.0),
+            hi: h + swept(w_hi + e_w).max(0.0),
         }
         .cos_range();
         Interval {
@@ -650,8 +712,13 @@ impl<M: MotionModel> Monitor<M> {
         cmd: Twist,
         verdict_only: bool,
     ) -> TubeResult {
-        self.with_prediction(start, cmd, |samples| {
-            let n = samples.len();
+        // With a gyro yaw rate the tube covers every start between it and
+        // the odometry's: both models' predictions are monotone in the
+        // start's turn rate (the linear graph is affine in its state; the
+        // rate-limited ramp from a larger start stays above), so the hull of
+        // the two predictions, sample by sample, holds every start between.
+        let tube_of = |a: &[Twist], b: Option<&[Twist]>| {
+            let n = a.len();
             let eb = &self.platform.error_bounds;
             let (va, wa) = (cmd.v_mps.abs(), cmd.w_radps.abs());
             let (e_v, e_w) = (eb.speed_mps(va, wa), eb.turn_rate_radps(va, wa));
@@ -659,31 +726,45 @@ impl<M: MotionModel> Monitor<M> {
             // The mean longitudinal acceleration phase 1 needs (module docs
             // of `reach`): the speed error bound is a tracking offset, not a
             // rate.
-            let v_end = samples.last().map_or(start.v_mps, |s| s.v_mps);
             let phase1_s = dt * n as f64;
-            let accel = Interval::point(if phase1_s > 0.0 {
-                (v_end - start.v_mps) / phase1_s
-            } else {
-                0.0
-            });
-            let (v0, w0) = (Interval::point(start.v_mps), Interval::point(start.w_radps));
+            let mean_accel = |samples: &[Twist]| {
+                let v_end = samples.last().map_or(start.v_mps, |s| s.v_mps);
+                if phase1_s > 0.0 {
+                    (v_end - start.v_mps) / phase1_s
+                } else {
+                    0.0
+                }
+            };
+            let accel = match b {
+                Some(b) => Interval::point(mean_accel(a)).hull(Interval::point(mean_accel(b))),
+                None => Interval::point(mean_accel(a)),
+            };
+            let v0 = Interval::point(start.v_mps);
+            let w0 = scene.start_w(start.w_radps);
             let mut tube = if verdict_only {
                 Tube::start_verdict(scene, v0, w0)
             } else {
                 Tube::start(scene, v0, w0)
             };
-            for s in samples.iter() {
+            for (k, s) in a.iter().enumerate() {
                 if tube.failed() {
                     break;
                 }
-                tube.advance(
-                    Interval::around(s.v_mps, e_v),
-                    Interval::around(s.w_radps, e_w),
-                    accel,
-                    dt,
-                );
+                let mut v = Interval::around(s.v_mps, e_v);
+                let mut w = Interval::around(s.w_radps, e_w);
+                if let Some(o) = b.and_then(|b| b.get(k)) {
+                    v = v.hull(Interval::around(o.v_mps, e_v));
+                    w = w.hull(Interval::around(o.w_radps, e_w));
+                }
+                tube.advance(v, w, accel, dt);
             }
             tube.brake_and_finish()
+        };
+        self.with_prediction(start, cmd, |a| match scene.gyro_w_radps {
+            Some(g) => {
+                self.with_prediction(Twist::new(start.v_mps, g), cmd, |b| tube_of(a, Some(b)))
+            }
+            None => tube_of(a, None),
         })
     }
 
@@ -721,11 +802,15 @@ impl<M: MotionModel> Monitor<M> {
             let v = reachable(start.v_mps, l.accel_max_mps2 * t, l.v_max_mps);
             // Realised turn rates: the controller's turn gain (controller
             // track / β, > 1 for the stock Husky) scales the commanded limits.
-            let w = reachable(
-                start.w_radps,
-                self.turn_gain * l.yaw_accel_max_radps2 * t,
-                self.turn_gain * l.w_max_radps,
-            );
+            let reach_w = |w0: f64| {
+                reachable(
+                    w0,
+                    self.turn_gain * l.yaw_accel_max_radps2 * t,
+                    self.turn_gain * l.w_max_radps,
+                )
+            };
+            let w0 = scene.start_w(start.w_radps);
+            let w = reach_w(w0.lo).hull(reach_w(w0.hi));
             tube.advance(
                 Interval {
                     lo: v.lo - e_v,
@@ -751,7 +836,18 @@ impl<M: MotionModel> Monitor<M> {
         proposed: Twist,
     ) -> Decision {
         let rho_max = self.settings.rho_max;
-        let (index_now, index_now_side) = scene.index_now(state.twist.v_mps, state.twist.w_radps);
+        let (index_now, index_now_side) = {
+            let w0 = scene.start_w(state.twist.w_radps);
+            let (a, b) = (
+                scene.index_now(state.twist.v_mps, w0.lo),
+                scene.index_now(state.twist.v_mps, w0.hi),
+            );
+            if b.0 > a.0 {
+                b
+            } else {
+                a
+            }
+        };
         // The command the platform would get if the check passes it: its
         // speed change limited to the end-safe acceleration.
         let cmd = scene.ramps.shape(proposed);

@@ -63,7 +63,11 @@ pub(crate) struct Scene {
     /// The first evaluation every tube from one start box makes (t = 0, the
     /// scene's heading, no acceleration), made once (`Scene::with_first`):
     /// the start (v, ω) and what it found.
-    pub first: Option<((f64, f64), TubeResult)>,
+    pub first: Option<((f64, f64, f64), TubeResult)>,
+    /// The gyro's yaw rate where it is fresh and differs from the
+    /// odometry's, rad/s: every tube then starts from the whole span between
+    /// the two (`Monitor::observe_yaw_rate`).
+    pub gyro_w_radps: Option<f64>,
 }
 
 /// The largest yaw-energy ratio a tube reports (½·I·ω² / E_l): 100 times
@@ -85,11 +89,23 @@ impl Scene {
 
     /// This scene with the tubes' first evaluation from (v, ω) made once,
     /// for every tube that starts there.
-    pub fn with_first(mut self, v_mps: f64, w_radps: f64) -> Self {
+    pub fn with_first(mut self, v_mps: f64, w_radps: Interval) -> Self {
         self.first = None;
-        let r = Tube::start(&self, Interval::point(v_mps), Interval::point(w_radps)).result;
-        self.first = Some(((v_mps, w_radps), r));
+        let r = Tube::start(&self, Interval::point(v_mps), w_radps).result;
+        self.first = Some(((v_mps, w_radps.lo, w_radps.hi), r));
         self
+    }
+
+    /// The measured yaw rates a tube starts from: the odometry's `w_radps`,
+    /// widened to the gyro's where that is known.
+    pub fn start_w(&self, w_radps: f64) -> Interval {
+        match self.gyro_w_radps {
+            Some(g) => Interval {
+                lo: w_radps.min(g),
+                hi: w_radps.max(g),
+            },
+            None => Interval::point(w_radps),
+        }
     }
 
     /// The index of one exact state (t = 0).
@@ -189,10 +205,13 @@ impl<'a> Tube<'a> {
             tube.result.stoppable = false;
             return tube;
         }
-        let same =
-            |i: Interval, x: f64| i.lo.to_bits() == x.to_bits() && i.hi.to_bits() == x.to_bits();
+        let same = |i: Interval, lo: f64, hi: f64| {
+            i.lo.to_bits() == lo.to_bits() && i.hi.to_bits() == hi.to_bits()
+        };
         match scene.first {
-            Some(((v0, w0), r)) if same(v, v0) && same(w, w0) => tube.result = r,
+            Some(((v0, w_lo, w_hi), r)) if same(v, v0, v0) && same(w, w_lo, w_hi) => {
+                tube.result = r
+            }
             _ => tube.evaluate(v, w, Interval::point(0.0), heading, 0.0),
         }
         tube
@@ -392,6 +411,7 @@ mod tests {
                 libm::cos(a),
             ),
             first: None,
+            gyro_w_radps: None,
         }
     }
 

@@ -698,3 +698,67 @@ fn past_the_friction_limit_no_command_passes_as_risk_lowering() {
         assert_eq!(d.output.w_radps, 0.0);
     }
 }
+
+/// Paper-40deg at four rotations, trial 77, limit mode (8 contact sweeps):
+/// braked out of a 2 rad/s turn on 40°, the Husky's chassis went on slewing
+/// at 2.5-3.5 rad/s while its wheels stopped (odometry 0.15 rad/s), and the
+/// check, seeing only the wheels, released the command into the spin; a hop
+/// then pitched it over backward. With the gyro's yaw rate the tubes start
+/// from the whole span between the two readings: the same state and
+/// command are no longer passed.
+#[test]
+fn a_chassis_slewing_while_its_wheels_stop_is_checked_at_the_gyros_yaw_rate() {
+    for mode in [Mode::Brake, Mode::Limit] {
+        let s = state(40.0, 130.0, 0.06, 0.15, 0.0);
+        let cmd = Twist::new(0.08, 0.16);
+        let mut wheels_only = husky_on_grip(mode, 1.0);
+        let blind = wheels_only.step(0.0, &s, cmd);
+        assert_eq!(blind.action, Action::Pass, "{mode:?}: {blind:?}");
+        let mut with_gyro = husky_on_grip(mode, 1.0);
+        with_gyro.observe_yaw_rate(0.0, 3.5).unwrap();
+        let seen = with_gyro.step(0.0, &s, cmd);
+        assert_ne!(seen.action, Action::Pass, "{mode:?}: {seen:?}");
+        assert!(seen.peak_index > blind.peak_index, "{seen:?} vs {blind:?}");
+        // The check stays consistent with itself: from a recoverable state
+        // the output passes the same (gyro-widened) check.
+        if with_gyro.is_recoverable(0.0, &s) {
+            assert!(with_gyro.assess_command(&s, seen.output).ok, "{seen:?}");
+        }
+        // A gyro that agrees with the wheels changes nothing.
+        let mut agrees = husky_on_grip(mode, 1.0);
+        agrees.observe_yaw_rate(0.0, 0.15).unwrap();
+        assert_eq!(agrees.step(0.0, &s, cmd), blind);
+    }
+}
+
+#[test]
+fn a_bad_gyro_sample_fails_safe_until_a_plausible_one_and_a_stale_one_is_ignored() {
+    let s = |t| state(10.0, 90.0, 0.5, 0.2, t);
+    let cmd = Twist::new(0.5, 0.2);
+    let mut m = husky_on_grip(Mode::Brake, 1.0);
+    assert_eq!(
+        m.observe_yaw_rate(0.0, f64::NAN),
+        Err(Reason::NonFinite(Field::YawRate))
+    );
+    let d = m.step(0.0, &s(0.0), cmd);
+    assert_eq!(
+        (d.class, d.reason),
+        (Class::Unknown, Reason::NonFinite(Field::YawRate))
+    );
+    assert!(matches!(
+        m.observe_yaw_rate(0.01, 100.0),
+        Err(Reason::OutOfRange {
+            field: Field::YawRate,
+            ..
+        })
+    ));
+    m.observe_yaw_rate(0.02, 0.2).unwrap();
+    // (the fail-safe's release hold aside, the check runs again)
+    assert_ne!(m.step(0.02, &s(0.02), cmd).class, Class::Unknown);
+    // A spin measured long before the state (beyond max_state_age_s) is not
+    // used: the decision is the wheels-only one.
+    let mut old = husky_on_grip(Mode::Brake, 1.0);
+    old.observe_yaw_rate(-5.0, 3.5).unwrap();
+    let mut none = husky_on_grip(Mode::Brake, 1.0);
+    assert_eq!(old.step(0.0, &s(0.0), cmd), none.step(0.0, &s(0.0), cmd));
+}

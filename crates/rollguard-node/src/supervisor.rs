@@ -11,7 +11,7 @@
 //! make old messages look fresh. Replay uses the bag's log time for both.
 
 use rollguard_config::{FailurePolicy, IdlePolicy, NodeSettings, Timeouts};
-use rollguard_core::monitor::SPECIFIC_FORCE_MAX_MPS2;
+use rollguard_core::monitor::{SPECIFIC_FORCE_MAX_MPS2, YAW_RATE_MAX_RADPS};
 use rollguard_core::{
     Attitude, Decision, MeasuredState, Monitor, Platform, Reason, Settings, SetupError, Twist,
 };
@@ -805,7 +805,8 @@ impl Supervisor {
     /// by the configured mount, and reported), an orientation the message
     /// says it lacks (`orientation_covariance[0]` = −1) is rejected, then
     /// the orientation ([`Self::on_imu_at`]) and, when that is used, the
-    /// specific force ([`Self::on_specific_force`]).
+    /// specific force ([`Self::on_specific_force`]) and the yaw rate
+    /// ([`Self::on_yaw_rate`]).
     pub fn on_imu_message_at(
         &mut self,
         arrival: Now,
@@ -833,7 +834,74 @@ impl Supervisor {
             );
         }
         self.on_imu_at(arrival, stamp_ns, &imu.orientation)?;
-        self.on_specific_force(arrival.mono_ns, imu)
+        self.on_specific_force(arrival.mono_ns, imu)?;
+        self.on_yaw_rate(arrival.mono_ns, imu)
+    }
+
+    /// An IMU message's `angular_velocity` about the body's z axis (the
+    /// mount applied), for the check's start turn rate beside the
+    /// odometry's (`Monitor::observe_yaw_rate`: a chassis slewing while its
+    /// wheels stop). Skipped when the message says it carries none
+    /// (`covariance[0]` = −1). A non-finite or implausible value (beyond
+    /// `rollguard_core::monitor::YAW_RATE_MAX_RADPS`) is rejected and
+    /// counted with the IMU's rejections, and makes the monitor fail safe
+    /// until a plausible one arrives.
+    pub fn on_yaw_rate(
+        &mut self,
+        arrival_ns: i64,
+        imu: &crate::msgs::Imu,
+    ) -> Result<(), Rejection> {
+        if imu.angular_velocity_covariance[0] == -1.0 {
+            return Ok(());
+        }
+        let w = &imu.angular_velocity;
+        let t_s = self.monitor_time_s(arrival_ns);
+        let Some(mount) = self.imu_mount else {
+            return Ok(());
+        };
+        let rate_body = rotate(mount, [w.x, w.y, w.z]);
+        let result = self.monitor.observe_yaw_rate(t_s, rate_body[2]);
+        let fields = [
+            ("angular_velocity.x", w.x),
+            ("angular_velocity.y", w.y),
+            ("angular_velocity.z", w.z),
+        ];
+        self.imu_rejection(result, fields, YAW_RATE_MAX_RADPS, "angular_velocity")
+    }
+
+    /// A monitor's rejection of an IMU field as the node's [`Rejection`],
+    /// naming the first of `fields` that is non-finite or beyond `limit`
+    /// (else `whole`), counted with the IMU's rejections.
+    fn imu_rejection(
+        &mut self,
+        result: Result<(), Reason>,
+        fields: [(&'static str, f64); 3],
+        limit: f64,
+        whole: &'static str,
+    ) -> Result<(), Rejection> {
+        let Err(reason) = result else {
+            return Ok(());
+        };
+        let (field, value) = fields
+            .into_iter()
+            .find(|(_, x)| !x.is_finite() || x.abs() > limit)
+            .unwrap_or((whole, f64::NAN));
+        let e = match reason {
+            Reason::OutOfRange { limit, .. } => Rejection::Implausible {
+                input: Input::Imu,
+                field,
+                value,
+                limit,
+            },
+            _ => Rejection::NonFinite {
+                input: Input::Imu,
+                field,
+                value,
+            },
+        };
+        self.counters.imu.rejected += 1;
+        self.last_rejection = Some(e.clone());
+        Err(e)
     }
 
     /// An IMU message's `linear_acceleration` (the specific force, gravity
@@ -858,35 +926,18 @@ impl Supervisor {
             return Ok(());
         };
         let f_body = rotate(mount, [a.x, a.y, a.z]);
-        match self.monitor.observe_specific_force(t_s, f_body) {
-            Ok(()) => Ok(()),
-            Err(reason) => {
-                let (field, value) = [
-                    ("linear_acceleration.x", a.x),
-                    ("linear_acceleration.y", a.y),
-                    ("linear_acceleration.z", a.z),
-                ]
-                .into_iter()
-                .find(|(_, x)| !x.is_finite() || x.abs() > SPECIFIC_FORCE_MAX_MPS2)
-                .unwrap_or(("linear_acceleration", f64::NAN));
-                let e = match reason {
-                    Reason::OutOfRange { limit, .. } => Rejection::Implausible {
-                        input: Input::Imu,
-                        field,
-                        value,
-                        limit,
-                    },
-                    _ => Rejection::NonFinite {
-                        input: Input::Imu,
-                        field,
-                        value,
-                    },
-                };
-                self.counters.imu.rejected += 1;
-                self.last_rejection = Some(e.clone());
-                Err(e)
-            }
-        }
+        let result = self.monitor.observe_specific_force(t_s, f_body);
+        let fields = [
+            ("linear_acceleration.x", a.x),
+            ("linear_acceleration.y", a.y),
+            ("linear_acceleration.z", a.z),
+        ];
+        self.imu_rejection(
+            result,
+            fields,
+            SPECIFIC_FORCE_MAX_MPS2,
+            "linear_acceleration",
+        )
     }
 
     fn freshness<T: Copy>(
@@ -1128,6 +1179,45 @@ mod tests {
             .reason
             .to_string()
             .contains("imu.specific_force_mps2"));
+    }
+
+    #[test]
+    fn imu_yaw_rate_reaches_the_check_unless_the_message_says_it_has_none() {
+        let imu = |z: f64, cov0: f64| {
+            let mut cov = [0.0; 9];
+            cov[0] = cov0;
+            msgs::Imu {
+                angular_velocity: msgs::Vector3 { x: 0.0, y: 0.0, z },
+                angular_velocity_covariance: cov,
+                ..Default::default()
+            }
+        };
+        let mut s = sup(FailurePolicy::PublishZero);
+        feed(&mut s, 10 * MS, (0.5, 0.0), (0.5, 0.0), level_quat());
+        assert!(s.on_yaw_rate(10 * MS, &imu(f64::NAN, -1.0)).is_ok());
+        assert_eq!(s.tick(Now::same(20 * MS)).decision.action, Action::Pass);
+        let mut s = sup(FailurePolicy::PublishZero);
+        feed(&mut s, 10 * MS, (0.5, 0.0), (0.5, 0.0), level_quat());
+        let e = s.on_yaw_rate(10 * MS, &imu(f64::NAN, 0.0)).unwrap_err();
+        assert!(matches!(
+            e,
+            Rejection::NonFinite {
+                input: Input::Imu,
+                field: "angular_velocity.z",
+                ..
+            }
+        ));
+        assert_eq!(s.counters().imu.rejected, 1);
+        let t = s.tick(Now::same(20 * MS));
+        assert_eq!(t.decision.action, Action::Brake);
+        assert!(t.decision.reason.to_string().contains("imu.yaw_rate_radps"));
+        // A plausible one: the check runs again, from the gyro's rate too
+        // (flat ground, 0.5 m/s: a 1 rad/s gyro reading stays safe).
+        feed(&mut s, 500 * MS, (0.5, 0.0), (0.5, 0.0), level_quat());
+        assert!(s.on_yaw_rate(500 * MS, &imu(1.0, 0.0)).is_ok());
+        let t = s.tick(Now::same(510 * MS));
+        assert_eq!(t.decision.action, Action::Pass, "{}", t.reason_text());
+        assert!(t.decision.index_now > 0.01, "{}", t.decision.index_now);
     }
 
     #[test]

@@ -497,6 +497,8 @@ pub fn run_trial(spec: &TrialSpec) -> Result<TrialResult, TrialError> {
             if let (Guard::Rollguard(m), Some(s)) = (&mut *guard, sample) {
                 // A rejected sample makes the monitor fail safe by itself.
                 let _ = m.observe_specific_force(s.stamp_s, s.specific_force_mps2);
+                // The gyro's yaw rate beside the wheels' (a slewing chassis).
+                let _ = m.observe_yaw_rate(s.stamp_s, s.angular_rate_radps[2]);
             }
             let state = match sample {
                 Some(s) => MeasuredState {

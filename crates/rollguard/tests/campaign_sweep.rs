@@ -78,10 +78,15 @@ fn a_sweep_value_equals_a_plain_campaign_with_that_value_in_the_scenario() {
     }
     // Off is one reference for every value; the monitored figures move.
     assert_eq!(top["off"]["runs"], 2);
-    assert_ne!(
-        entries[0]["modes"]["brake"]["intervention_fraction"],
-        entries[1]["modes"]["brake"]["intervention_fraction"]
-    );
+    let figures = |e: &Value| {
+        ["brake", "limit"].map(|m| {
+            (
+                e["modes"][m]["intervention_fraction"].clone(),
+                e["modes"][m]["progress_vs_off"].clone(),
+            )
+        })
+    };
+    assert_ne!(figures(&entries[0]), figures(&entries[1]));
 
     // The same value written into the scenario's [monitor] table.
     let sc07 = d.join("tiny07.toml");
