@@ -1,4 +1,5 @@
-//! `rollguard_core::Monitor::step` (and `observe_specific_force`) driven
+//! `rollguard_core::Monitor::step` (and `observe_specific_force`,
+//! `observe_yaw_rate`) driven
 //! through a short sequence of ticks with arbitrary floats: every float is
 //! either a value in the range the robot could see or an arbitrary one (NaN,
 //! infinities, 1e300, subnormals, any bit pattern). Per tick it asserts:
@@ -11,7 +12,8 @@
 //!   command's direction is only a ramp down of that base; its turn rate
 //!   between 0 and the command's (a refused command is a stop request);
 //! - a non-finite state input (measured twist, attitude, stamp, clock), or a
-//!   rejected specific-force sample before the tick, is a fail-safe: class
+//!   rejected specific-force or yaw-rate sample before the tick, is a
+//!   fail-safe: class
 //!   Unknown, action Brake, ω = 0.
 #![no_main]
 use arbitrary::{Arbitrary, Unstructured};
@@ -56,6 +58,8 @@ struct Tick {
     command: Twist,
     /// A specific-force sample fed before the step: (age, body force).
     force: Option<(f64, [f64; 3])>,
+    /// A gyro yaw-rate sample fed before the step: (age, rad/s).
+    gyro: Option<(f64, f64)>,
     /// Measured speed follows the previous output plus this noise, m/s
     /// (when not arbitrary).
     follow: bool,
@@ -96,6 +100,11 @@ fn case(u: &mut Unstructured) -> arbitrary::Result<Case> {
         } else {
             None
         };
+        let gyro = if bool::arbitrary(u)? {
+            Some((float(u, 0.05)?.abs(), float(u, 2.0 * w_max)?))
+        } else {
+            None
+        };
         let follow = bool::arbitrary(u)?;
         ticks.push(Tick {
             dt_s,
@@ -104,6 +113,7 @@ fn case(u: &mut Unstructured) -> arbitrary::Result<Case> {
             attitude,
             command,
             force,
+            gyro,
             follow,
         });
     }
@@ -170,6 +180,10 @@ fuzz_target!(|data: &[u8]| {
             Some((age, f)) => m.observe_specific_force(now - age, f).is_err(),
             None => false,
         };
+        let gyro_rejected = match t.gyro {
+            Some((age, w)) => m.observe_yaw_rate(now - age, w).is_err(),
+            None => false,
+        };
         let state = MeasuredState {
             twist: measured,
             attitude: t.attitude,
@@ -224,7 +238,7 @@ fuzz_target!(|data: &[u8]| {
             || !measured.w_radps.is_finite()
             || !t.attitude.slope_rad.is_finite()
             || !t.attitude.heading_from_fall_line_rad.is_finite();
-        if bad_state || (force_rejected && settings.load_observer_tau_s > 0.0) {
+        if bad_state || gyro_rejected || (force_rejected && settings.load_observer_tau_s > 0.0) {
             assert_eq!(d.class, Class::Unknown, "{d:?}; {}", ctx());
             assert_eq!(d.action, Action::Brake, "{d:?}; {}", ctx());
             assert_eq!(o.w_radps, 0.0, "{d:?}; {}", ctx());
