@@ -32,8 +32,13 @@ if len(sys.argv) == 3 and sys.argv[1] == "--check":
     assert stored["signals"].keys() == fresh["signals"].keys()
     for a, b in zip(stored["cases"], fresh["cases"]):
         assert (a["signal"], a["window"], a["order"], a["deriv"]) == (b["signal"], b["window"], b["order"], b["deriv"])
-        worst = max(abs(x - y) for x, y in zip(a["out"], b["out"]))
-        assert worst < 1e-12, (a["signal"], a["window"], worst)
+        # scipy's own output moves between releases (its least-squares goes
+        # through LAPACK): up to 4e-11 on a second derivative, whose 1/delta^2
+        # = 400 amplifies rounding. Hold the fixture to 1e-12 of the signal's
+        # scale over delta^deriv, 1,000x below what the Rust test allows (1e-9).
+        scale = max(1.0, max(abs(v) for v in fresh["signals"][a["signal"]])) / a["delta"] ** a["deriv"]
+        worst = max(abs(x - y) for x, y in zip(a["out"], b["out"])) / scale
+        assert worst < 1e-12, (a["signal"], a["window"], a["order"], a["deriv"], worst)
     print(f"savgol fixture matches scipy {__import__('scipy').__version__}: {len(fresh['cases'])} cases")
 else:
     print(json.dumps(fresh, indent=None))
