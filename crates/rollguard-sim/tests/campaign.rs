@@ -203,6 +203,23 @@ fn small_campaign_unmonitored_rolls_and_the_monitored_vehicle_never_rolls_sidewa
 /// command (README "Field campaign").
 #[test]
 fn field_campaign_slice_unmonitored_rolls_and_the_monitor_never_does() {
+    field_slice_unmonitored_rolls_and_the_monitor_never_does(None);
+}
+
+/// The same slice on a platform that answers 0.15 s after the monitor's
+/// output (a real Husky's typical command-to-wheel delay on the DRIVE logs:
+/// README "Calibration") while the monitor is told its default 0.05 s, a
+/// case the shipped scenarios (0.02 s) never tried: unmonitored four of the
+/// fourteen roll, monitored none (2026-12-17; the full campaign, brake 0 and
+/// limit 0 of 210, is in README "Field campaign").
+#[test]
+fn field_slice_with_a_real_huskys_actuation_latency_the_monitor_was_not_told_never_rolls() {
+    field_slice_unmonitored_rolls_and_the_monitor_never_does(Some(0.15));
+}
+
+/// Two trials per platform of the field campaign, optionally with the
+/// actuation latency replaced (s), run off, brake and limit.
+fn field_slice_unmonitored_rolls_and_the_monitor_never_does(actuation_latency_s: Option<f64>) {
     let mut s =
         Scenario::parse("field.toml", include_str!("../../../scenarios/field.toml")).unwrap();
     let per_platform = 30;
@@ -212,6 +229,13 @@ fn field_campaign_slice_unmonitored_rolls_and_the_monitor_never_does() {
         "field.toml changed; update this slice"
     );
     s.trials.retain(|t| t.index % per_platform < 2);
+    if let Some(l) = actuation_latency_s {
+        assert!(
+            l > s.monitor.latency_s + 0.05,
+            "the latency must exceed what the monitor is told"
+        );
+        s.actuation_latency_s = l;
+    }
     let sum = off_brake_limit(&s);
     assert!(
         sum[0].rollovers >= 1,
