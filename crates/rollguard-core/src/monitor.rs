@@ -10,7 +10,7 @@ use crate::math::{cos, sin, Interval, G_MPS2};
 use crate::model::{AnyModel, ModelError, MotionModel};
 use crate::platform::{InvalidParam, Platform};
 use crate::ramp::{blend, clamp_toward_zero, RampStart, Ramps};
-use crate::reach::{brake_decel_on_slope, Scene, Tube, TubeResult};
+use crate::reach::{brake_decel_on_slope, yaw_span, Scene, Tube, TubeResult};
 use crate::rollover::{IndexForm, RolloverIndex, Side};
 use crate::settings::{Mode, Settings, MAX_PREDICTION_SAMPLES};
 use crate::terrain::Attitude;
@@ -555,6 +555,13 @@ impl<M: MotionModel> Monitor<M> {
         Ok(())
     }
 
+    /// Whether a sensor sample stamped `t_s` is within the state's age
+    /// limit of `state`'s stamp (always, with the limit off).
+    fn fresh_at(&self, state: &MeasuredState, t_s: f64) -> bool {
+        let max_age = self.settings.max_state_age_s;
+        max_age <= 0.0 || (state.stamp_s - t_s).abs() <= max_age
+    }
+
     fn scene(&self, now_s: f64, state: &MeasuredState) -> Scene {
         let attitude: &Attitude = &state.attitude;
         let (sa, ca) = (sin(attitude.slope_rad), cos(attitude.slope_rad));
@@ -568,15 +575,18 @@ impl<M: MotionModel> Monitor<M> {
             self.settings.period_s,
         );
         // The gyro's yaw rate, where it is fresh and differs.
-        let gyro_w_radps = self.memory.gyro_yaw.and_then(|(t, w)| {
-            let age_ok = self.settings.max_state_age_s <= 0.0
-                || (state.stamp_s - t).abs() <= self.settings.max_state_age_s;
-            (age_ok && w != state.twist.w_radps).then_some(w)
-        });
+        let gyro_w_radps = self
+            .memory
+            .gyro_yaw
+            .and_then(|(t, w)| (self.fresh_at(state, t) && w != state.twist.w_radps).then_some(w));
         let ramps = Ramps::new(
             &self.index,
             &self.platform,
-            self.stop_pull_range(state, gyro_w_radps, G_MPS2 * sa),
+            self.stop_pull_range(
+                state,
+                yaw_span(state.twist.w_radps, gyro_w_radps),
+                G_MPS2 * sa,
+            ),
             ca,
             self.settings.rho_max,
             start,
@@ -607,9 +617,7 @@ impl<M: MotionModel> Monitor<M> {
         // beyond the model's v·ω + g·sin α·sin δ at the measured state. A
         // filtered value older than the state's age limit is not used.
         if let Some((t, f_y)) = self.memory.lateral_force {
-            let fresh = self.settings.max_state_age_s <= 0.0
-                || (state.stamp_s - t).abs() <= self.settings.max_state_age_s;
-            if fresh && self.settings.load_observer_tau_s > 0.0 {
+            if self.fresh_at(state, t) && self.settings.load_observer_tau_s > 0.0 {
                 let modelled = state.twist.v_mps * state.twist.w_radps
                     + scene.lateral_gravity_mps2 * sin(scene.heading_rad);
                 let missed = f_y - modelled;
@@ -645,11 +653,10 @@ impl<M: MotionModel> Monitor<M> {
     fn stop_pull_range(
         &self,
         state: &MeasuredState,
-        gyro_w_radps: Option<f64>,
+        w_span: Interval,
         lateral_gravity_mps2: f64,
     ) -> Interval {
         let w = state.twist.w_radps;
-        let (w_lo, w_hi) = gyro_w_radps.map_or((w, w), |g| (w.min(g), w.max(g)));
         let e_w = self
             .platform
             .error_bounds
@@ -662,8 +669,8 @@ impl<M: MotionModel> Monitor<M> {
         let h = state.attitude.heading_from_fall_line_rad;
         // Every heading from now to the end of the sweep.
         let c = Interval {
-            lo: h + swept(w_lo - e_w).min(0.0),
-            hi: h + swept(w_hi + e_w).max(0.0),
+            lo: h + swept(w_span.lo - e_w).min(0.0),
+            hi: h + swept(w_span.hi + e_w).max(0.0),
         }
         .cos_range();
         Interval {

@@ -70,6 +70,18 @@ pub(crate) struct Scene {
     pub gyro_w_radps: Option<f64>,
 }
 
+/// The yaw rates between the odometry's `w_radps` and the gyro's, where
+/// that is known (else the odometry's alone), rad/s.
+pub(crate) fn yaw_span(w_radps: f64, gyro_w_radps: Option<f64>) -> Interval {
+    match gyro_w_radps {
+        Some(g) => Interval {
+            lo: w_radps.min(g),
+            hi: w_radps.max(g),
+        },
+        None => Interval::point(w_radps),
+    }
+}
+
 /// The largest yaw-energy ratio a tube reports (½·I·ω² / E_l): 100 times
 /// the barrier, far past any limit (ρ_max ≤ 1), where a turn meets a zero
 /// barrier (the tilt already at the worst tip angle), so that diagnostics
@@ -99,13 +111,7 @@ impl Scene {
     /// The measured yaw rates a tube starts from: the odometry's `w_radps`,
     /// widened to the gyro's where that is known.
     pub fn start_w(&self, w_radps: f64) -> Interval {
-        match self.gyro_w_radps {
-            Some(g) => Interval {
-                lo: w_radps.min(g),
-                hi: w_radps.max(g),
-            },
-            None => Interval::point(w_radps),
-        }
+        yaw_span(w_radps, self.gyro_w_radps)
     }
 
     /// The index of one exact state (t = 0).
