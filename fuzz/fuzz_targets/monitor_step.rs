@@ -1,8 +1,8 @@
 //! `rollguard_core::Monitor::step` (and `observe_specific_force`,
-//! `observe_yaw_rate`) driven
-//! through a short sequence of ticks with arbitrary floats: every float is
-//! either a value in the range the robot could see or an arbitrary one (NaN,
-//! infinities, 1e300, subnormals, any bit pattern). Per tick it asserts:
+//! `observe_yaw_rate`) driven through a short sequence of ticks with
+//! arbitrary floats: every float is either a value in the range the robot
+//! could see or an arbitrary one (NaN, infinities, 1e300, subnormals, any
+//! bit pattern). Per tick it asserts:
 //!
 //! - the output is finite and within the platform's |v| ≤ v_max, |ω| ≤ ω_max
 //!   (|v| may exceed v_max only while ramping down from a faster measured
@@ -13,8 +13,7 @@
 //!   between 0 and the command's (a refused command is a stop request);
 //! - a non-finite state input (measured twist, attitude, stamp, clock), or a
 //!   rejected specific-force or yaw-rate sample before the tick, is a
-//!   fail-safe: class
-//!   Unknown, action Brake, ω = 0.
+//!   fail-safe: class Unknown, action Brake, ω = 0.
 #![no_main]
 use arbitrary::{Arbitrary, Unstructured};
 use libfuzzer_sys::fuzz_target;
