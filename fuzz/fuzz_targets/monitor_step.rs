@@ -1,5 +1,5 @@
 //! `rollguard_core::Monitor::step` (and `observe_specific_force`,
-//! `observe_yaw_rate`) driven through a short sequence of ticks with
+//! `observe_angular_velocity`) driven through a short sequence of ticks with
 //! arbitrary floats: every float is either a value in the range the robot
 //! could see or an arbitrary one (NaN, infinities, 1e300, subnormals, any
 //! bit pattern). Per tick it asserts:
@@ -12,7 +12,7 @@
 //!   command's direction is only a ramp down of that base; its turn rate
 //!   between 0 and the command's (a refused command is a stop request);
 //! - a non-finite state input (measured twist, attitude, stamp, clock), or a
-//!   rejected specific-force or yaw-rate sample before the tick, is a
+//!   rejected specific-force or gyro sample before the tick, is a
 //!   fail-safe: class Unknown, action Brake, ω = 0.
 #![no_main]
 use arbitrary::{Arbitrary, Unstructured};
@@ -57,8 +57,8 @@ struct Tick {
     command: Twist,
     /// A specific-force sample fed before the step: (age, body force).
     force: Option<(f64, [f64; 3])>,
-    /// A gyro yaw-rate sample fed before the step: (age, rad/s).
-    gyro: Option<(f64, f64)>,
+    /// A gyro sample fed before the step: (age, [roll, pitch, yaw] rad/s).
+    gyro: Option<(f64, [f64; 3])>,
     /// Measured speed follows the previous output plus this noise, m/s
     /// (when not arbitrary).
     follow: bool,
@@ -100,7 +100,10 @@ fn case(u: &mut Unstructured) -> arbitrary::Result<Case> {
             None
         };
         let gyro = if bool::arbitrary(u)? {
-            Some((float(u, 0.05)?.abs(), float(u, 2.0 * w_max)?))
+            Some((
+                float(u, 0.05)?.abs(),
+                [float(u, 2.0)?, float(u, 2.0)?, float(u, 2.0 * w_max)?],
+            ))
         } else {
             None
         };
@@ -180,7 +183,7 @@ fuzz_target!(|data: &[u8]| {
             None => false,
         };
         let gyro_rejected = match t.gyro {
-            Some((age, w)) => m.observe_yaw_rate(now - age, w).is_err(),
+            Some((age, w)) => m.observe_angular_velocity(now - age, w).is_err(),
             None => false,
         };
         let state = MeasuredState {

@@ -4,7 +4,8 @@
 //! bounds. From a recoverable state every output passes the check, and no
 //! output outruns or reverses the command, through short random command
 //! sequences in brake and limit mode with either prediction model, with and
-//! without a gyro yaw rate that differs from the odometry's.
+//! without a gyro sample (a yaw rate that differs from the odometry's, and
+//! roll and pitch rates that load the tip lines).
 //!
 //! Cases: 1,000 per property (CI), or `ROLLGUARD_PROPTEST_CASES`.
 
@@ -34,7 +35,7 @@ proptest! {
         limit in any::<bool>(),
         rate_limited in any::<bool>(),
         ticks in proptest::collection::vec((-1.0..1.0f64, -1.0..1.0f64), 1..6),
-        gyro in proptest::option::of(-1.5..1.5f64),
+        gyro in proptest::option::of((-1.5..1.5f64, -1.5..1.5f64, -1.5..1.5f64)),
     ) {
         let (name, _) = BUILTIN_PLATFORMS[which];
         let p = load_platform(name).map_err(|e| TestCaseError::fail(format!("{name}: {e}")))?.platform;
@@ -56,8 +57,8 @@ proptest! {
             let t = 0.02 * k as f64;
             let s = state(t);
             let cmd: Twist = Twist::new(cv * l.v_max_mps, cw * l.w_max_radps);
-            if let Some(g) = gyro {
-                m.observe_yaw_rate(t, g * l.w_max_radps)
+            if let Some((p, q, r)) = gyro {
+                m.observe_angular_velocity(t, [p, q, r * l.w_max_radps])
                     .map_err(|e| TestCaseError::fail(format!("{name}: {e:?}")))?;
             }
             let recoverable = m.is_recoverable(t, &s);

@@ -81,6 +81,10 @@ pub enum Field {
     SpecificForce,
     /// The gyro's yaw rate (`Monitor::observe_yaw_rate`).
     YawRate,
+    /// The gyro's roll rate (`Monitor::observe_angular_velocity`).
+    RollRate,
+    /// The gyro's pitch rate (`Monitor::observe_angular_velocity`).
+    PitchRate,
 }
 
 impl Field {
@@ -97,6 +101,8 @@ impl Field {
             Field::CommandTurnRate => "command.w_radps",
             Field::SpecificForce => "imu.specific_force_mps2",
             Field::YawRate => "imu.yaw_rate_radps",
+            Field::RollRate => "imu.roll_rate_radps",
+            Field::PitchRate => "imu.pitch_rate_radps",
         }
     }
 }

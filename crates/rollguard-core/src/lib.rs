@@ -60,6 +60,7 @@ mod reach;
 pub mod rollover;
 pub mod settings;
 pub mod terrain;
+pub mod tilt_rate;
 
 pub use decision::{Action, Class, Decision, Field, Reason};
 pub use error_bounds::{ErrorBounds, Quadratic};

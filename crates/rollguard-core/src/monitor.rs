@@ -11,7 +11,7 @@ use crate::model::{AnyModel, ModelError, MotionModel};
 use crate::platform::{InvalidParam, Platform};
 use crate::ramp::{blend, clamp_toward_zero, RampStart, Ramps};
 use crate::reach::{brake_decel_on_slope, yaw_span, Scene, Tube, TubeResult};
-use crate::rollover::{IndexForm, RolloverIndex, Side};
+use crate::rollover::{IndexForm, Loads, RolloverIndex, Side};
 use crate::settings::{Mode, Settings, MAX_PREDICTION_SAMPLES};
 use crate::terrain::Attitude;
 
@@ -126,6 +126,9 @@ struct Memory {
     force_fault: Option<Reason>,
     /// The gyro's latest yaw rate: (its time stamp, s; rad/s).
     gyro_yaw: Option<(f64, f64)>,
+    /// The gyro's latest roll and pitch rates: (its time stamp, s; [about
+    /// x, about y], rad/s).
+    gyro_tilt: Option<(f64, [f64; 2])>,
     /// Why the last gyro sample was rejected, if it was.
     gyro_fault: Option<Reason>,
 }
@@ -142,6 +145,9 @@ pub struct Monitor<M: MotionModel = AnyModel> {
     turn_gain: f64,
     /// The yaw-energy margin (`energy`), precomputed for the platform.
     yaw_energy: crate::energy::YawEnergy,
+    /// The tilt-rate load (`tilt_rate`), precomputed for the platform (off
+    /// in the paper's index form, which has no end terms).
+    tilt_rate: crate::tilt_rate::TiltRate,
     memory: Memory,
 }
 
@@ -181,6 +187,11 @@ impl<M: MotionModel> Monitor<M> {
             phase1_samples,
             turn_gain: crate::model::VelocityController::new(&platform, 1.0).turn_gain(),
             yaw_energy: crate::energy::YawEnergy::new(&platform),
+            tilt_rate: if form == IndexForm::PerSide {
+                crate::tilt_rate::TiltRate::new(&platform)
+            } else {
+                crate::tilt_rate::TiltRate::OFF
+            },
             memory: Memory {
                 last_scale: 1.0,
                 ..Memory::default()
@@ -272,11 +283,59 @@ impl<M: MotionModel> Monitor<M> {
         if let Some(reason) = fault {
             self.memory.gyro_fault = Some(reason);
             self.memory.gyro_yaw = None;
+            self.memory.gyro_tilt = None;
             return Err(reason);
         }
         self.memory.gyro_fault = None;
         if self.memory.gyro_yaw.is_none_or(|(t, _)| stamp_s > t) {
             self.memory.gyro_yaw = Some((stamp_s, yaw_rate_radps));
+        }
+        Ok(())
+    }
+
+    /// Tells the monitor the gyro's whole body rate (rad/s about the body's
+    /// x, y and z axes, REP-103: + roll drops the right side, + pitch dips
+    /// the nose, + yaw turns left) measured at `stamp_s`: the yaw rate as
+    /// [`Self::observe_yaw_rate`], and the roll and pitch rates for the
+    /// tilt-rate load (`tilt_rate` module): a chassis already rotating
+    /// toward a tip line carries energy the attitude does not show yet, so
+    /// every load toward that line is raised by what the rotation could
+    /// lift (a braked Husky pitching onto its front wheels at 1 rad/s reads
+    /// about 0.35 more index toward the front). A fresh sample is one within
+    /// the state's age limit of the state's stamp; a stale one is ignored.
+    /// A non-finite axis, or one beyond [`YAW_RATE_MAX_RADPS`], is rejected
+    /// (that axis is named) and makes the next `step`s fail safe until a
+    /// plausible sample arrives.
+    pub fn observe_angular_velocity(
+        &mut self,
+        stamp_s: f64,
+        rates_radps: [f64; 3],
+    ) -> Result<(), Reason> {
+        let [roll, pitch, yaw] = rates_radps;
+        // The yaw first: its fault is named before the others' (a rotated
+        // NaN spreads to every axis).
+        self.observe_yaw_rate(stamp_s, yaw)?;
+        for (field, x) in [(Field::RollRate, roll), (Field::PitchRate, pitch)] {
+            let fault = if !x.is_finite() {
+                Some(Reason::NonFinite(field))
+            } else if x.abs() > YAW_RATE_MAX_RADPS {
+                Some(Reason::OutOfRange {
+                    field,
+                    value: x,
+                    limit: YAW_RATE_MAX_RADPS,
+                })
+            } else {
+                None
+            };
+            if let Some(reason) = fault {
+                self.memory.gyro_fault = Some(reason);
+                self.memory.gyro_yaw = None;
+                self.memory.gyro_tilt = None;
+                return Err(reason);
+            }
+        }
+        if self.memory.gyro_tilt.is_none_or(|(t, _)| stamp_s > t) {
+            self.memory.gyro_tilt = Some((stamp_s, [roll, pitch]));
         }
         Ok(())
     }
@@ -472,6 +531,7 @@ impl<M: MotionModel> Monitor<M> {
                     } else {
                         period
                     },
+                    previous_v_mps: Some(out.v_mps),
                 }
             }
             None => RampStart {
@@ -479,6 +539,7 @@ impl<M: MotionModel> Monitor<M> {
                 dt_s: period,
                 measured_v_mps: f64::NAN,
                 period_s: period,
+                previous_v_mps: None,
             },
         };
         let ramps = self
@@ -579,14 +640,31 @@ impl<M: MotionModel> Monitor<M> {
             .memory
             .gyro_yaw
             .and_then(|(t, w)| (self.fresh_at(state, t) && w != state.twist.w_radps).then_some(w));
+        // The gyro's roll and pitch rates as loads toward each tip line
+        // (`tilt_rate`), where they are fresh.
+        let tilt_load = self
+            .memory
+            .gyro_tilt
+            .filter(|(t, _)| self.fresh_at(state, *t))
+            .map_or(Loads::ZERO, |(_, [p, q])| {
+                self.tilt_rate.loads_mps2(p, q, ca)
+            });
+        // The ramps see the pitch rate's loads as more pull toward the end
+        // they load: braking toward a front that is already going over is
+        // ramped more gently (or, where nothing is left, the stop drives
+        // under the CG).
+        let pull = self.stop_pull_range(
+            state,
+            yaw_span(state.twist.w_radps, gyro_w_radps),
+            G_MPS2 * sa,
+        );
         let ramps = Ramps::new(
             &self.index,
             &self.platform,
-            self.stop_pull_range(
-                state,
-                yaw_span(state.twist.w_radps, gyro_w_radps),
-                G_MPS2 * sa,
-            ),
+            Interval {
+                lo: pull.lo - tilt_load.rear,
+                hi: pull.hi + tilt_load.front,
+            },
             ca,
             self.settings.rho_max,
             start,
@@ -612,6 +690,7 @@ impl<M: MotionModel> Monitor<M> {
             energy_floor_j: Scene::energy_floor(&self.yaw_energy, G_MPS2 * sa, ca),
             first: None,
             gyro_w_radps,
+            tilt_load_mps2: tilt_load,
         };
         // The measured-load observer: what the IMU says pushes toward a side
         // beyond the model's v·ω + g·sin α·sin δ at the measured state. A

@@ -42,6 +42,9 @@ pub struct RampStart {
     pub measured_v_mps: f64,
     /// One decision period, s.
     pub period_s: f64,
+    /// The monitor's previous output speed, m/s, if it has output anything:
+    /// a speed-up that must not brake (`Ramps::drive_under_cg`) starts there.
+    pub previous_v_mps: Option<f64>,
 }
 
 impl RampStart {
@@ -53,6 +56,7 @@ impl RampStart {
             Some((elapsed_s, v_prev)) => Self {
                 measured_v_mps,
                 period_s,
+                previous_v_mps: Some(v_prev),
                 v_mps: clamp_toward_zero(measured_v_mps, v_prev),
                 // A clock that went backwards or did not move gives a zero
                 // step; a long gap is one period (the platform was
@@ -68,6 +72,7 @@ impl RampStart {
                 dt_s: period_s,
                 measured_v_mps,
                 period_s,
+                previous_v_mps: None,
             },
         }
     }
@@ -212,8 +217,18 @@ impl Ramps {
         if brake_room > 0.0 || speed_up <= 0.0 || !faster_same_way {
             return None;
         }
+        // From the previous output where it is faster the same way: the
+        // measured speed lags the output by the platform's latency, and a
+        // step from it would ask for less than the platform was already
+        // asked, a braking step while the front goes over (paper-40deg
+        // with a 0.15 s actuation delay: the output fell 0.07 -> 0.06 m/s
+        // and rose at 0.4 m/s^2 instead of 3 while the Husky pitched over).
+        let from = match self.start.previous_v_mps {
+            Some(p) if p * v > 0.0 && p.abs() > v.abs() => p,
+            _ => v,
+        };
         Some(Twist {
-            v_mps: approach(v, cmd_v_mps, speed_up * self.start.dt_s),
+            v_mps: approach(from, cmd_v_mps, speed_up * self.start.dt_s),
             w_radps: 0.0,
         })
     }
@@ -359,6 +374,36 @@ mod tests {
         // On 40° braking is still end-safe: 0.72·g·cos40/0.7375 = 7.334 >
         // g·sin40 = 6.3035, a 1.03 m/s² stop.
         assert_eq!(husky_ramps(40.0, true, 0.6).drive_under_cg(1.0), None);
+    }
+
+    /// Regression (paper-40deg with a 0.15 s actuation delay, trial 37,
+    /// limit mode): the speed-up started from the measured speed, which
+    /// lagged the previous output by the delay, so it asked for less than
+    /// the platform was already asked (0.07 -> 0.06 m/s) and rose at
+    /// 0.4 m/s² instead of the end-safe 3 while the Husky pitched over.
+    #[test]
+    fn a_speed_up_recovery_never_asks_for_less_than_the_previous_output() {
+        let p = crate::presets::husky();
+        let a = 50f64.to_radians();
+        // Measured 0.01 m/s, previous output 0.07 m/s, 20 ms ago.
+        let r = Ramps::new(
+            &crate::rollover::RolloverIndex::new(&p, crate::rollover::IndexForm::PerSide),
+            &p,
+            Interval::point(crate::math::G_MPS2 * libm::sin(a)),
+            libm::cos(a),
+            0.8,
+            RampStart::new(0.01, Some((0.02, 0.07)), 0.02),
+        );
+        // One 3 m/s² step from the previous output: 0.07 + 0.06.
+        let up = r.drive_under_cg(0.5).unwrap();
+        assert!((up.v_mps - 0.13).abs() < 1e-12, "{up:?}");
+        // A previous output above the command: one step down toward the
+        // command (0.3 - 0.06), between the command and the previous output.
+        let r2 = r.with_start(RampStart::new(0.01, Some((0.02, 0.3)), 0.02));
+        assert!((r2.drive_under_cg(0.2).unwrap().v_mps - 0.24).abs() < 1e-12);
+        // Without a previous output it starts from the measured speed.
+        let r3 = r.with_start(RampStart::new(0.01, None, 0.02));
+        assert!((r3.drive_under_cg(0.5).unwrap().v_mps - 0.07).abs() < 1e-12);
     }
 
     #[test]

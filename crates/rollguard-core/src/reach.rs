@@ -68,6 +68,10 @@ pub(crate) struct Scene {
     /// odometry's, rad/s: every tube then starts from the whole span between
     /// the two (`Monitor::observe_yaw_rate`).
     pub gyro_w_radps: Option<f64>,
+    /// The gyro's roll and pitch rates as loads toward each tip line
+    /// (`tilt_rate`), m/s² (each ≥ 0): added to every load toward that
+    /// line.
+    pub tilt_load_mps2: Loads,
 }
 
 /// The yaw rates between the odometry's `w_radps` and the gyro's, where
@@ -121,13 +125,14 @@ impl Scene {
         let lon = g * crate::math::cos(self.heading_rad);
         let a_r = v_mps * w_radps + lat;
         let (br, bl) = self.load_bias_mps2;
+        let tl = &self.tilt_load_mps2;
         self.index
             .of_loads(
                 Loads {
-                    right: a_r + br,
-                    left: -a_r + bl,
-                    front: lon,
-                    rear: -lon,
+                    right: a_r + br + tl.right,
+                    left: -a_r + bl + tl.left,
+                    front: lon + tl.front,
+                    rear: -lon + tl.rear,
                 },
                 self.cos_slope,
             )
@@ -232,12 +237,13 @@ impl<'a> Tube<'a> {
         let vw = v.product(w);
         let (s, c) = heading.sin_cos_range();
         let g = self.scene.lateral_gravity_mps2;
+        let tl = &self.scene.tilt_load_mps2;
         let idx = self.scene.index.of_loads(
             Loads {
-                right: vw.hi + g * s.hi + self.scene.load_bias_mps2.0,
-                left: -vw.lo - g * s.lo + self.scene.load_bias_mps2.1,
-                front: -accel.lo + g * c.hi,
-                rear: accel.hi - g * c.lo,
+                right: vw.hi + g * s.hi + self.scene.load_bias_mps2.0 + tl.right,
+                left: -vw.lo - g * s.lo + self.scene.load_bias_mps2.1 + tl.left,
+                front: -accel.lo + g * c.hi + tl.front,
+                rear: accel.hi - g * c.lo + tl.rear,
             },
             self.scene.cos_slope,
         );
@@ -418,6 +424,7 @@ mod tests {
             ),
             first: None,
             gyro_w_radps: None,
+            tilt_load_mps2: Loads::ZERO,
         }
     }
 

@@ -78,6 +78,16 @@ pub struct Loads {
     pub rear: f64,
 }
 
+impl Loads {
+    /// No load toward any line.
+    pub const ZERO: Self = Self {
+        right: 0.0,
+        left: 0.0,
+        front: 0.0,
+        rear: 0.0,
+    };
+}
+
 /// The index toward each side and each end.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SideIndices {

@@ -762,3 +762,75 @@ fn a_bad_gyro_sample_fails_safe_until_a_plausible_one_and_a_stale_one_is_ignored
     let mut none = husky_on_grip(Mode::Brake, 1.0);
     assert_eq!(old.step(0.0, &s(0.0), cmd), none.step(0.0, &s(0.0), cmd));
 }
+
+/// Paper-40deg with the real Husky's 0.15 s actuation delay, trial 37,
+/// limit mode: a stop out of a 2 rad/s turn pitched the Husky onto its
+/// front wheels at 1.0-1.25 rad/s while its tilt from the slope was 3-6 deg
+/// and the index, which reads attitude, said 0.5-0.7; it went over. With the
+/// gyro's pitch rate the front load carries the rotation's energy
+/// (`tilt_rate`): the same state reads higher toward the front by the
+/// hand-computed amount, a command that passed is no longer passed, a rate
+/// toward the rear does not load the front, and a stale sample is ignored.
+#[test]
+fn a_chassis_pitching_onto_its_front_wheels_is_checked_at_its_pitch_energy() {
+    // 30 deg facing straight downhill at 0.3 m/s, command: hold it.
+    let s = |t| state(30.0, 0.0, 0.3, 0.0, t);
+    let cmd = Twist::new(0.3, 0.0);
+    for mode in [Mode::Brake, Mode::Limit] {
+        let mut blind = husky_on_grip(mode, 1.0);
+        let without = blind.step(0.0, &s(0.0), cmd);
+        assert_eq!(without.action, Action::Pass, "{mode:?}: {without:?}");
+        let mut m = husky_on_grip(mode, 1.0);
+        m.observe_angular_velocity(0.0, [0.0, 1.0, 0.0]).unwrap();
+        let with = m.step(0.0, &s(0.0), cmd);
+        // Static front index 0.7375 x tan 30 = 0.42580; the 1 rad/s pitch
+        // adds 0.7375 x (tan b - tan(b - phi)) (the load over g cos 30,
+        // times the gain h/d) with phi = acos(1 - 4.08042 / (176.502 x
+        // cos 30)) = 0.231579 rad: tan(0.703726) = 0.848744, so 0.7375 x
+        // (1.355932 - 0.848744) = 0.37405: 0.79985 in all.
+        assert!(
+            (with.index_now - 0.79985).abs() < 1e-4,
+            "{mode:?}: {with:?}"
+        );
+        assert!((without.index_now - 0.42580).abs() < 1e-4, "{without:?}");
+        assert_ne!(with.action, Action::Pass, "{mode:?}: {with:?}");
+        // Pitching backward (nose up) while facing downhill loads the rear,
+        // which the slope unloads: the decision is the blind one.
+        let mut back = husky_on_grip(mode, 1.0);
+        back.observe_angular_velocity(0.0, [0.0, -1.0, 0.0])
+            .unwrap();
+        assert_eq!(back.step(0.0, &s(0.0), cmd).action, Action::Pass);
+        // A sample far older than the state is not used.
+        let mut old = husky_on_grip(mode, 1.0);
+        old.observe_angular_velocity(-5.0, [0.0, 1.0, 0.0]).unwrap();
+        let mut none = husky_on_grip(mode, 1.0);
+        assert_eq!(old.step(0.0, &s(0.0), cmd), none.step(0.0, &s(0.0), cmd));
+    }
+}
+
+#[test]
+fn a_bad_roll_or_pitch_rate_fails_safe_and_names_its_axis() {
+    let s = |t| state(10.0, 90.0, 0.5, 0.2, t);
+    let cmd = Twist::new(0.5, 0.2);
+    let mut m = husky_on_grip(Mode::Brake, 1.0);
+    assert_eq!(
+        m.observe_angular_velocity(0.0, [f64::NAN, 0.0, 0.0]),
+        Err(Reason::NonFinite(Field::RollRate))
+    );
+    let d = m.step(0.0, &s(0.0), cmd);
+    assert_eq!(
+        (d.class, d.reason),
+        (Class::Unknown, Reason::NonFinite(Field::RollRate))
+    );
+    assert!(d.output.w_radps == 0.0 && d.action == Action::Brake);
+    assert!(matches!(
+        m.observe_angular_velocity(0.01, [0.0, -100.0, 0.0]),
+        Err(Reason::OutOfRange {
+            field: Field::PitchRate,
+            ..
+        })
+    ));
+    assert_eq!(m.step(0.01, &s(0.01), cmd).class, Class::Unknown);
+    m.observe_angular_velocity(0.02, [0.0, 0.0, 0.2]).unwrap();
+    assert_ne!(m.step(0.02, &s(0.02), cmd).class, Class::Unknown);
+}

@@ -806,7 +806,7 @@ impl Supervisor {
     /// says it lacks (`orientation_covariance[0]` = −1) is rejected, then
     /// the orientation ([`Self::on_imu_at`]) and, when that is used, the
     /// specific force ([`Self::on_specific_force`]) and the yaw rate
-    /// ([`Self::on_yaw_rate`]).
+    /// ([`Self::on_angular_velocity`]).
     pub fn on_imu_message_at(
         &mut self,
         arrival: Now,
@@ -835,18 +835,19 @@ impl Supervisor {
         }
         self.on_imu_at(arrival, stamp_ns, &imu.orientation)?;
         self.on_specific_force(arrival.mono_ns, imu)?;
-        self.on_yaw_rate(arrival.mono_ns, imu)
+        self.on_angular_velocity(arrival.mono_ns, imu)
     }
 
-    /// An IMU message's `angular_velocity` about the body's z axis (the
-    /// mount applied), for the check's start turn rate beside the
-    /// odometry's (`Monitor::observe_yaw_rate`: a chassis slewing while its
-    /// wheels stop). Skipped when the message says it carries none
+    /// An IMU message's `angular_velocity` in the body frame (the mount
+    /// applied), for the check (`Monitor::observe_angular_velocity`): its
+    /// yaw rate as a start turn rate beside the odometry's (a chassis
+    /// slewing while its wheels stop), its roll and pitch rates as the
+    /// energy of a chassis already tipping. Skipped when the message says it carries none
     /// (`covariance[0]` = −1). A non-finite or implausible value (beyond
     /// `rollguard_core::monitor::YAW_RATE_MAX_RADPS`) is rejected and
     /// counted with the IMU's rejections, and makes the monitor fail safe
     /// until a plausible one arrives.
-    pub fn on_yaw_rate(
+    pub fn on_angular_velocity(
         &mut self,
         arrival_ns: i64,
         imu: &crate::msgs::Imu,
@@ -860,7 +861,7 @@ impl Supervisor {
             return Ok(());
         };
         let rate_body = rotate(mount, [w.x, w.y, w.z]);
-        let result = self.monitor.observe_yaw_rate(t_s, rate_body[2]);
+        let result = self.monitor.observe_angular_velocity(t_s, rate_body);
         let fields = [
             ("angular_velocity.x", w.x),
             ("angular_velocity.y", w.y),
@@ -1194,11 +1195,13 @@ mod tests {
         };
         let mut s = sup(FailurePolicy::PublishZero);
         feed(&mut s, 10 * MS, (0.5, 0.0), (0.5, 0.0), level_quat());
-        assert!(s.on_yaw_rate(10 * MS, &imu(f64::NAN, -1.0)).is_ok());
+        assert!(s.on_angular_velocity(10 * MS, &imu(f64::NAN, -1.0)).is_ok());
         assert_eq!(s.tick(Now::same(20 * MS)).decision.action, Action::Pass);
         let mut s = sup(FailurePolicy::PublishZero);
         feed(&mut s, 10 * MS, (0.5, 0.0), (0.5, 0.0), level_quat());
-        let e = s.on_yaw_rate(10 * MS, &imu(f64::NAN, 0.0)).unwrap_err();
+        let e = s
+            .on_angular_velocity(10 * MS, &imu(f64::NAN, 0.0))
+            .unwrap_err();
         assert!(matches!(
             e,
             Rejection::NonFinite {
@@ -1214,7 +1217,7 @@ mod tests {
         // A plausible one: the check runs again, from the gyro's rate too
         // (flat ground, 0.5 m/s: a 1 rad/s gyro reading stays safe).
         feed(&mut s, 500 * MS, (0.5, 0.0), (0.5, 0.0), level_quat());
-        assert!(s.on_yaw_rate(500 * MS, &imu(1.0, 0.0)).is_ok());
+        assert!(s.on_angular_velocity(500 * MS, &imu(1.0, 0.0)).is_ok());
         let t = s.tick(Now::same(510 * MS));
         assert_eq!(t.decision.action, Action::Pass, "{}", t.reason_text());
         assert!(t.decision.index_now > 0.01, "{}", t.decision.index_now);

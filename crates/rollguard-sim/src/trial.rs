@@ -497,8 +497,10 @@ pub fn run_trial(spec: &TrialSpec) -> Result<TrialResult, TrialError> {
             if let (Guard::Rollguard(m), Some(s)) = (&mut *guard, sample) {
                 // A rejected sample makes the monitor fail safe by itself.
                 let _ = m.observe_specific_force(s.stamp_s, s.specific_force_mps2);
-                // The gyro's yaw rate beside the wheels' (a slewing chassis).
-                let _ = m.observe_yaw_rate(s.stamp_s, s.angular_rate_radps[2]);
+                // The gyro: its yaw rate beside the wheels' (a slewing
+                // chassis), its roll and pitch rates as the energy of a
+                // chassis already tipping.
+                let _ = m.observe_angular_velocity(s.stamp_s, s.angular_rate_radps);
             }
             let state = match sample {
                 Some(s) => MeasuredState {

@@ -217,6 +217,33 @@ fn field_slice_with_a_real_huskys_actuation_latency_the_monitor_was_not_told_nev
     field_slice_unmonitored_rolls_and_the_monitor_never_does(Some(0.15));
 }
 
+/// Paper-40deg (μ 3) with the real Husky's 0.15 s actuation latency, the
+/// monitor told its default 0.05 s: the trials where brake or limit rolled
+/// before the gyro's pitch rate reached the check and the drive-under-CG
+/// speed-up started from the previous output (brake 74 and 79, limit 37;
+/// told 0.15 s also brake 70 and 72; README "A platform slower than the
+/// monitor is told"). Off rolls 70, 72 and 74.
+#[test]
+fn paper_slice_with_a_real_huskys_actuation_latency_catches_the_stops_pitch_energy() {
+    let mut s = Scenario::parse("paper-40deg.toml", PAPER).unwrap();
+    assert_eq!(s.trials.len(), 80, "paper-40deg.toml changed; update this slice");
+    s.trials.retain(|t| [37, 70, 72, 74, 79].contains(&t.index));
+    s.actuation_latency_s = 0.15;
+    let sum = off_brake_limit(&s);
+    assert!(
+        sum[0].rollovers >= 1,
+        "no unmonitored rollover: the slice no longer tests anything"
+    );
+    for m in &sum[1..] {
+        assert_eq!(
+            m.rollovers,
+            0,
+            "{} mode let the vehicle roll",
+            m.mode.as_str()
+        );
+    }
+}
+
 /// Two trials per platform of the field campaign, optionally with the
 /// actuation latency replaced (s), run off, brake and limit.
 fn field_slice_unmonitored_rolls_and_the_monitor_never_does(actuation_latency_s: Option<f64>) {
