@@ -226,7 +226,11 @@ fn field_slice_with_a_real_huskys_actuation_latency_the_monitor_was_not_told_nev
 #[test]
 fn paper_slice_with_a_real_huskys_actuation_latency_catches_the_stops_pitch_energy() {
     let mut s = Scenario::parse("paper-40deg.toml", PAPER).unwrap();
-    assert_eq!(s.trials.len(), 80, "paper-40deg.toml changed; update this slice");
+    assert_eq!(
+        s.trials.len(),
+        80,
+        "paper-40deg.toml changed; update this slice"
+    );
     s.trials.retain(|t| [37, 70, 72, 74, 79].contains(&t.index));
     s.actuation_latency_s = 0.15;
     let sum = off_brake_limit(&s);
