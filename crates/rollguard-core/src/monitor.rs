@@ -269,23 +269,12 @@ impl<M: MotionModel> Monitor<M> {
     /// caller to count) and makes the next `step`s fail safe until a
     /// plausible one arrives. An older sample than the latest is skipped.
     pub fn observe_yaw_rate(&mut self, stamp_s: f64, yaw_rate_radps: f64) -> Result<(), Reason> {
-        let fault = if !stamp_s.is_finite() || !yaw_rate_radps.is_finite() {
-            Some(Reason::NonFinite(Field::YawRate))
-        } else if yaw_rate_radps.abs() > YAW_RATE_MAX_RADPS {
-            Some(Reason::OutOfRange {
-                field: Field::YawRate,
-                value: yaw_rate_radps,
-                limit: YAW_RATE_MAX_RADPS,
-            })
+        let rate = if stamp_s.is_finite() {
+            yaw_rate_radps
         } else {
-            None
+            f64::NAN
         };
-        if let Some(reason) = fault {
-            self.memory.gyro_fault = Some(reason);
-            self.memory.gyro_yaw = None;
-            self.memory.gyro_tilt = None;
-            return Err(reason);
-        }
+        self.check_gyro_axis(Field::YawRate, rate)?;
         self.memory.gyro_fault = None;
         if self.memory.gyro_yaw.is_none_or(|(t, _)| stamp_s > t) {
             self.memory.gyro_yaw = Some((stamp_s, yaw_rate_radps));
@@ -315,29 +304,33 @@ impl<M: MotionModel> Monitor<M> {
         // The yaw first: its fault is named before the others' (a rotated
         // NaN spreads to every axis).
         self.observe_yaw_rate(stamp_s, yaw)?;
-        for (field, x) in [(Field::RollRate, roll), (Field::PitchRate, pitch)] {
-            let fault = if !x.is_finite() {
-                Some(Reason::NonFinite(field))
-            } else if x.abs() > YAW_RATE_MAX_RADPS {
-                Some(Reason::OutOfRange {
-                    field,
-                    value: x,
-                    limit: YAW_RATE_MAX_RADPS,
-                })
-            } else {
-                None
-            };
-            if let Some(reason) = fault {
-                self.memory.gyro_fault = Some(reason);
-                self.memory.gyro_yaw = None;
-                self.memory.gyro_tilt = None;
-                return Err(reason);
-            }
-        }
+        self.check_gyro_axis(Field::RollRate, roll)?;
+        self.check_gyro_axis(Field::PitchRate, pitch)?;
         if self.memory.gyro_tilt.is_none_or(|(t, _)| stamp_s > t) {
             self.memory.gyro_tilt = Some((stamp_s, [roll, pitch]));
         }
         Ok(())
+    }
+
+    /// One gyro axis's reading `x`, rad/s: a non-finite one, or one beyond
+    /// [`YAW_RATE_MAX_RADPS`], is a fault that forgets every gyro sample
+    /// and makes the next `step`s fail safe (the reason names `field`).
+    fn check_gyro_axis(&mut self, field: Field, x: f64) -> Result<(), Reason> {
+        let reason = if !x.is_finite() {
+            Reason::NonFinite(field)
+        } else if x.abs() > YAW_RATE_MAX_RADPS {
+            Reason::OutOfRange {
+                field,
+                value: x,
+                limit: YAW_RATE_MAX_RADPS,
+            }
+        } else {
+            return Ok(());
+        };
+        self.memory.gyro_fault = Some(reason);
+        self.memory.gyro_yaw = None;
+        self.memory.gyro_tilt = None;
+        Err(reason)
     }
 
     /// One decision tick at time `now_s` (any monotonic clock, s).

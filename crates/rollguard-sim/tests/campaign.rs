@@ -233,7 +233,13 @@ fn paper_slice_with_a_real_huskys_actuation_latency_catches_the_stops_pitch_ener
     );
     s.trials.retain(|t| [37, 70, 72, 74, 79].contains(&t.index));
     s.actuation_latency_s = 0.15;
-    let sum = off_brake_limit(&s);
+    unmonitored_rolls_and_the_monitor_never_does(&s);
+}
+
+/// `s` run off, brake and limit: off rolls at least once (else the slice
+/// tests nothing), brake and limit never.
+fn unmonitored_rolls_and_the_monitor_never_does(s: &Scenario) {
+    let sum = off_brake_limit(s);
     assert!(
         sum[0].rollovers >= 1,
         "no unmonitored rollover: the slice no longer tests anything"
@@ -267,19 +273,7 @@ fn field_slice_unmonitored_rolls_and_the_monitor_never_does(actuation_latency_s:
         );
         s.actuation_latency_s = l;
     }
-    let sum = off_brake_limit(&s);
-    assert!(
-        sum[0].rollovers >= 1,
-        "no unmonitored rollover: the slice no longer tests anything"
-    );
-    for m in &sum[1..] {
-        assert_eq!(
-            m.rollovers,
-            0,
-            "{} mode let the vehicle roll",
-            m.mode.as_str()
-        );
-    }
+    unmonitored_rolls_and_the_monitor_never_does(&s);
 }
 
 #[test]
