@@ -20,6 +20,7 @@ pub mod files;
 mod monitor_file;
 mod node_file;
 mod platform_file;
+mod whole_text;
 mod write;
 
 pub use files::{
@@ -34,6 +35,7 @@ pub use node_file::{
     RawFailurePolicy, RawIdlePolicy, RawImu, RawNode, RawTimeouts, RawTopics, Timeouts, Topics,
 };
 pub use platform_file::{parse_platform, RawPlatformFile};
+pub use whole_text::whole_platform_text;
 pub use write::{platform_text, settings_text};
 
 use std::path::Path;

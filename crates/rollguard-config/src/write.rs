@@ -24,7 +24,7 @@ fn quad(q: Quadratic) -> String {
     arr(&[q.c2, q.c1, q.c0])
 }
 
-fn quoted(text: &str) -> String {
+pub(crate) fn quoted(text: &str) -> String {
     // Names and descriptions carry no control characters (validated); a
     // quote or backslash is escaped.
     format!("\"{}\"", text.replace('\\', "\\\\").replace('"', "\\\""))

@@ -330,6 +330,46 @@ fn check_inputs(logs: &[PathBuf], inputs: &mut Inputs) -> Result<()> {
 }
 
 /// The logs a fit came from, for the fitted file's and the report's header.
+/// The written file must carry what was fitted (β, the multiplier when
+/// fitted, the turn-rate envelope), read back exactly; a file that loads
+/// with the base's values instead is a fit silently lost.
+fn check_fit_landed(
+    written: &rollguard_core::Platform,
+    c: &rollguard_calibrate::pipeline::Calibration,
+) -> Result<()> {
+    let e = c.envelope.coefficients;
+    let q = written.error_bounds.turn_rate_vs_w;
+    let mut lost = Vec::new();
+    if written.kinematics.beta_m != c.beta_m {
+        lost.push(format!(
+            "beta_m {} (fitted {})",
+            written.kinematics.beta_m, c.beta_m
+        ));
+    }
+    if let Some(m) = c.controller_track_multiplier {
+        if written.kinematics.controller_track_multiplier != m {
+            lost.push(format!(
+                "controller_track_multiplier {} (fitted {m})",
+                written.kinematics.controller_track_multiplier
+            ));
+        }
+    }
+    if [q.c2, q.c1, q.c0] != e {
+        lost.push(format!(
+            "turn_rate_vs_w {:?} (fitted {e:?})",
+            [q.c2, q.c1, q.c0]
+        ));
+    }
+    if lost.is_empty() {
+        Ok(())
+    } else {
+        anyhow::bail!(
+            "the fitted platform file would load without the fit: {}",
+            lost.join(", ")
+        )
+    }
+}
+
 fn provenance(used: &[&str], excluded: &[&str], read: &[ReadLog]) -> String {
     let name = |n: &str| {
         let l = read.iter().find(|l| l.name == n);
@@ -606,17 +646,10 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
             None => "no beta fit".to_string(),
         }
     };
-    let base_text = match rollguard_config::BUILTIN_PLATFORMS
-        .iter()
-        .find(|(n, _)| *n == platform)
-    {
-        Some((_, t)) => t.to_string(),
-        None => rollguard_config::read_text(
-            std::path::Path::new(&platform),
-            rollguard_config::MAX_TOML_BYTES,
-            "TOML file",
-        )?,
-    };
+    // A payload file (`base = ...`) has no [kinematics] or [error_bounds] to
+    // write the fit into: it is written out whole first (the fit was lost
+    // without a word before: `fitted_platform_lands_in_a_payload_file`).
+    let base_text = rollguard_config::whole_platform_text(&platform)?;
     let lolo = leave_one_log_out(&cut_logs, &used, &base.platform, &base_text, &opt);
     let elapsed_s = started.elapsed().as_secs_f64();
     let mut written = Outputs::new(&inputs, "--out");
@@ -633,8 +666,9 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
             &power,
             read.iter().all(|l| l.turn_command_scale.is_none()),
         );
-        rollguard_config::parse_platform(&path.display().to_string(), &text)
+        let written_platform = rollguard_config::parse_platform(&path.display().to_string(), &text)
             .context("the fitted platform file does not validate")?;
+        check_fit_landed(&written_platform.platform, c)?;
         written.write(path, text)?;
     }
     if let Some(dir) = &report {

@@ -1061,7 +1061,14 @@ fn record_drive(scenario: &str, bag: &std::path::Path) {
 /// `platforms/{name}.toml` holds the turn bound and β of the fit `j`
 /// (`calibrate --json`), written exactly.
 fn assert_is_shipped_fit(root: &str, name: &str, j: &serde_json::Value) {
-    let shipped = std::fs::read_to_string(format!("{root}/platforms/{name}.toml")).unwrap();
+    assert_file_is_fit(&format!("{root}/platforms/{name}.toml"), j);
+}
+
+/// The platform file at `path` holds the turn bound and β of the fit `j`
+/// (`calibrate --json`), written exactly.
+fn assert_file_is_fit(path: &str, j: &serde_json::Value) {
+    let name = path;
+    let shipped = std::fs::read_to_string(path).unwrap();
     let value = |key: &str| -> String {
         shipped
             .lines()
@@ -1075,13 +1082,67 @@ fn assert_is_shipped_fit(root: &str, name: &str, j: &serde_json::Value) {
     assert_eq!(
         value("turn_rate_vs_w"),
         format!("[{:?}, {:?}, {:?}]", f(0), f(1), f(2)),
-        "platforms/{name}.toml is not this fit: regenerate it (its header says how)"
+        "{name} is not this fit: regenerate it (its header says how)"
     );
     assert_eq!(
         value("beta_m"),
         format!("{:?}", j["beta_m"].as_f64().unwrap_or(f64::NAN)),
-        "platforms/{name}.toml"
+        "{name}"
     );
+}
+
+/// A payload platform (a file that names a `base`) has no [kinematics] or
+/// [error_bounds] of its own: `calibrate --out` wrote it back unchanged,
+/// the fit lost without a word (every payload platform of the field
+/// campaign's "calibrated" monitors carried the stock Husky's or Jackal's
+/// paper bounds), and its leave-one-log-out figures scored the base's
+/// bounds. The written file now carries the fit and loads.
+#[test]
+fn a_payload_platforms_fit_lands_in_the_file_calibrate_writes() {
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
+    let dir = std::env::temp_dir().join(format!("rollguard-payload-cal-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let bag = dir.join("drive.mcap");
+    let fitted = dir.join("mast-fitted.toml");
+    record_drive(&format!("{root}/scenarios/calibration-drive.toml"), &bag);
+    let (code, out, err) = rollguard(&[
+        "calibrate",
+        bag.to_str().unwrap(),
+        "--platform",
+        "husky-mast",
+        "--out",
+        fitted.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let j: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_file_is_fit(fitted.to_str().unwrap(), &j);
+    let text = std::fs::read_to_string(&fitted).unwrap();
+    assert!(!text.lines().any(|l| l.starts_with("base =")), "{text}");
+    assert!(text.contains("[[payload]]") && text.contains("name = \"husky-mast\""));
+    // It loads, payload included: the mast's static tip angle, not the stock one's.
+    let (code, out, err) = rollguard(&[
+        "assess",
+        "--platform",
+        fitted.to_str().unwrap(),
+        "--slope-deg",
+        "0",
+        "--heading-deg",
+        "0",
+        "--v",
+        "0",
+        "--w",
+        "0",
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let a: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let h = a["cg_height_m"].as_f64().unwrap();
+    assert!(
+        (0.35..0.45).contains(&h),
+        "the stock Husky's CG is 0.189 m: {a}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
 }
 
 /// The Jackal's calibration drive, fitted, is the shipped jackal-calibrated.
