@@ -144,7 +144,9 @@ impl YawEnergy {
     /// ½·I·max ω² / min_l E_l (≥ 1: the spin may tip the vehicle), and that
     /// line. A zero turn is 0; a turn against a zero barrier `f64::MAX`.
     pub fn index(&self, w_lo: f64, w_hi: f64, tilts_rad: [f64; 4]) -> (f64, Side) {
-        self.ratio(w_lo, w_hi, |slot| self.barrier_j(slot, tilts_rad[slot]))
+        self.ratio(w_lo, w_hi, [0.0; 4], |slot| {
+            self.barrier_j(slot, tilts_rad[slot])
+        })
     }
 
     /// [`YawEnergy::index`] with the tilts of [`tilts_toward_lines_rad`]
@@ -153,18 +155,25 @@ impl YawEnergy {
     /// cos α_l = x/r, sin α_l = y/r (r = √(x² + y²)), the barrier exists
     /// while sin(β − α_l) > 0, and cos(β − α_l) = cos β·cos α_l +
     /// sin β·sin α_l. The tube calls it on every segment (it was most of a
-    /// step's cost with atan2 and cos).
+    /// step's cost with atan2 and cos). `tilt_j` ([`SIDES`] order, J, each
+    /// ≥ 0) is kinetic energy the chassis already carries about each tip
+    /// line (the gyro's roll and pitch rates:
+    /// [`crate::tilt_rate::TiltRate::kinetic_j`]); it adds to the yaw's
+    /// toward that line, since a spin and a rock can put their energy into
+    /// one line together.
+    #[allow(clippy::too_many_arguments)]
     pub fn index_on_slope(
         &self,
         w_lo: f64,
         w_hi: f64,
+        tilt_j: [f64; 4],
         sin_alpha: f64,
         cos_alpha: f64,
         sin_range: (f64, f64),
         cos_range: (f64, f64),
     ) -> (f64, Side) {
         let c = [-sin_range.0, sin_range.1, cos_range.1, -cos_range.0];
-        self.ratio(w_lo, w_hi, |slot| {
+        self.ratio(w_lo, w_hi, tilt_j, |slot| {
             c.get(slot).map_or(0.0, |&cl| {
                 self.barrier_toward(slot, sin_alpha, cos_alpha, cl)
             })
@@ -203,27 +212,36 @@ impl YawEnergy {
         }
     }
 
-    /// ½·I·max ω² over the smallest barrier (`barrier(slot)` per line), and
-    /// that line; the barriers are only evaluated for a turning vehicle.
-    fn ratio(&self, w_lo: f64, w_hi: f64, barrier: impl Fn(usize) -> f64) -> (f64, Side) {
+    /// The largest (½·I·max ω² + `tilt_j[l]`) / `barrier(l)` over the lines,
+    /// and that line; the barriers are only evaluated for a turning vehicle
+    /// (a rock alone is the tilt-rate load's, in the index). With no tilt
+    /// energy it is ½·I·max ω² over the smallest barrier.
+    fn ratio(
+        &self,
+        w_lo: f64,
+        w_hi: f64,
+        tilt_j: [f64; 4],
+        barrier: impl Fn(usize) -> f64,
+    ) -> (f64, Side) {
         let w2 = (w_lo * w_lo).max(w_hi * w_hi);
         let k = self.half_inertia_kgm2 * w2;
         if k == 0.0 {
             return (0.0, Side::Front);
         }
-        let mut worst = (f64::INFINITY, Side::Front);
-        for (slot, side) in SIDES.iter().enumerate() {
+        let mut worst = (f64::NEG_INFINITY, Side::Front);
+        for ((slot, side), extra_j) in SIDES.iter().enumerate().zip(tilt_j) {
             let e = barrier(slot);
-            if e < worst.0 {
-                worst = (e, *side);
+            let energy_j = k + extra_j.max(0.0);
+            let r = if e > 0.0 && !energy_j.is_nan() {
+                (energy_j / e).min(f64::MAX)
+            } else {
+                f64::MAX
+            };
+            if r > worst.0 {
+                worst = (r, *side);
             }
         }
-        let (e, side) = worst;
-        if e > 0.0 && !k.is_nan() {
-            ((k / e).min(f64::MAX), side)
-        } else {
-            (f64::MAX, side)
-        }
+        worst
     }
 }
 
@@ -277,7 +295,7 @@ mod tests {
             for h in 0..36 {
                 let d = f64::from(h) * 10f64.to_radians();
                 let (sd, cd) = d.sin_cos();
-                let (r, _) = y.index_on_slope(-2.0, 2.0, s, c, (sd, sd), (cd, cd));
+                let (r, _) = y.index_on_slope(-2.0, 2.0, [0.0; 4], s, c, (sd, sd), (cd, cd));
                 let bound = y.kinetic_j(-2.0, 2.0) / floor;
                 assert!(
                     r <= bound * (1.0 + 1e-12),
@@ -318,7 +336,7 @@ mod tests {
                 ] {
                     for w in [0.0, 0.5, 2.0, 3.8] {
                         let tilt = y.index(-w, w, tilts_toward_lines_rad(s, c, sr, cr));
-                        let fast = y.index_on_slope(-w, w, s, c, sr, cr);
+                        let fast = y.index_on_slope(-w, w, [0.0; 4], s, c, sr, cr);
                         let close =
                             |p: f64, q: f64| p == q || (p - q).abs() <= 1e-9 * p.abs().max(q.abs());
                         assert!(

@@ -635,13 +635,17 @@ impl<M: MotionModel> Monitor<M> {
             .and_then(|(t, w)| (self.fresh_at(state, t) && w != state.twist.w_radps).then_some(w));
         // The gyro's roll and pitch rates as loads toward each tip line
         // (`tilt_rate`), where they are fresh.
-        let tilt_load = self
+        let fresh_tilt = self
             .memory
             .gyro_tilt
-            .filter(|(t, _)| self.fresh_at(state, *t))
-            .map_or(Loads::ZERO, |(_, [p, q])| {
-                self.tilt_rate.loads_mps2(p, q, ca)
-            });
+            .filter(|(t, _)| self.fresh_at(state, *t));
+        let tilt_load = fresh_tilt.map_or(Loads::ZERO, |(_, [p, q])| {
+            self.tilt_rate.loads_mps2(p, q, ca)
+        });
+        // The same rates' kinetic energy toward each line, which the
+        // yaw-energy margin adds to a spin's.
+        let tilt_kinetic_j =
+            fresh_tilt.map_or([0.0; 4], |(_, [p, q])| self.tilt_rate.kinetic_j(p, q));
         // The ramps see the pitch rate's loads as more pull toward the end
         // they load: braking toward a front that is already going over is
         // ramped more gently (or, where nothing is left, the stop drives
@@ -684,6 +688,7 @@ impl<M: MotionModel> Monitor<M> {
             first: None,
             gyro_w_radps,
             tilt_load_mps2: tilt_load,
+            tilt_kinetic_j,
         };
         // The measured-load observer: what the IMU says pushes toward a side
         // beyond the model's v·ω + g·sin α·sin δ at the measured state. A
@@ -773,6 +778,38 @@ impl<M: MotionModel> Monitor<M> {
 
     /// Phase 1 executing `cmd` through the model (widened by the error
     /// bounds), then phase 2.
+    /// The stop to output and its tube, with the drive-under-CG speed-up
+    /// `recovery` where it applies: the speed-up is the answer only where
+    /// the check vouches for it, or where the plain stop fails too (there it
+    /// is the manoeuvre that kept paper-40deg trial 75 upright). Where it
+    /// fails and the plain stop passes, the plain stop is returned (and no
+    /// recovery): the state is recoverable and every output from a
+    /// recoverable state must pass. Every path that outputs a stop takes it
+    /// from here (a release hold output the speed-up unchecked:
+    /// `a_release_hold_never_outputs_a_speed_up_the_check_fails`).
+    fn vouched_stop(
+        &self,
+        scene: &Scene,
+        start: Twist,
+        recovery: Option<Twist>,
+    ) -> (Twist, TubeResult, Option<Twist>) {
+        let rho_max = self.settings.rho_max;
+        let plain = scene.ramps.stop();
+        let Some(up) = recovery else {
+            return (plain, self.command_tube(scene, start, plain), None);
+        };
+        let b = self.command_tube(scene, start, up);
+        if b.ok(rho_max) {
+            return (up, b, recovery);
+        }
+        let p = self.command_tube(scene, start, plain);
+        if p.ok(rho_max) {
+            (plain, p, None)
+        } else {
+            (up, b, recovery)
+        }
+    }
+
     fn command_tube(&self, scene: &Scene, start: Twist, cmd: Twist) -> TubeResult {
         self.command_tube_as(scene, start, cmd, false)
     }
@@ -948,27 +985,9 @@ impl<M: MotionModel> Monitor<M> {
         let brake = if cand_ok {
             None
         } else {
-            let b = self.command_tube(scene, state.twist, stop);
-            match recovery {
-                // Speeding up is the answer only where the check vouches for
-                // it, or where the plain stop fails too (there it is the
-                // manoeuvre that kept paper-40deg trial 75 upright). Where it
-                // fails and the plain stop passes, the stop is output: the
-                // state is recoverable and every output from a recoverable
-                // state must pass.
-                Some(_) if !b.ok(rho_max) => {
-                    let plain = scene.ramps.stop();
-                    let p = self.command_tube(scene, state.twist, plain);
-                    if p.ok(rho_max) {
-                        recovery = None;
-                        stop = plain;
-                        Some(p)
-                    } else {
-                        Some(b)
-                    }
-                }
-                _ => Some(b),
-            }
+            let (s, b, r) = self.vouched_stop(scene, state.twist, recovery);
+            (stop, recovery) = (s, r);
+            Some(b)
         };
         let class = match brake {
             None if env_ok => Class::Safeable,
@@ -1032,7 +1051,14 @@ impl<M: MotionModel> Monitor<M> {
                 if scale == 1.0 && held && reason != Reason::RiskLowering {
                     scale = 0.0;
                     reason = Reason::ReleaseHold;
-                    out_tube = brake.unwrap_or_else(|| self.command_tube(scene, state.twist, stop));
+                    out_tube = match brake {
+                        Some(b) => b,
+                        None => {
+                            let (s, b, r) = self.vouched_stop(scene, state.twist, recovery);
+                            (stop, recovery) = (s, r);
+                            b
+                        }
+                    };
                 }
             }
             Mode::Limit => {
@@ -1051,7 +1077,14 @@ impl<M: MotionModel> Monitor<M> {
                 {
                     scale = 0.0;
                     reason = Reason::ReleaseHold;
-                    out_tube = brake.unwrap_or_else(|| self.command_tube(scene, state.twist, stop));
+                    out_tube = match brake {
+                        Some(b) => b,
+                        None => {
+                            let (s, b, r) = self.vouched_stop(scene, state.twist, recovery);
+                            (stop, recovery) = (s, r);
+                            b
+                        }
+                    };
                 }
                 if let Some(prev) = prev_now_s.filter(|_| reason != Reason::RiskLowering) {
                     let cap =

@@ -72,6 +72,11 @@ pub(crate) struct Scene {
     /// (`tilt_rate`), m/s² (each ≥ 0): added to every load toward that
     /// line.
     pub tilt_load_mps2: Loads,
+    /// The kinetic energy the gyro's roll and pitch rates carry toward each
+    /// tip line ([`crate::energy::SIDES`] order), J
+    /// ([`crate::tilt_rate::TiltRate::kinetic_j`]): added to the spin's in
+    /// the yaw-energy margin. Zero without a fresh gyro sample.
+    pub tilt_kinetic_j: [f64; 4],
 }
 
 /// The yaw rates between the odometry's `w_radps` and the gyro's, where
@@ -257,10 +262,15 @@ impl<'a> Tube<'a> {
         // barrier reads as a finite, failing index in diagnostics.
         let ye = &self.scene.yaw_energy;
         let kinetic_j = ye.kinetic_j(w.lo, w.hi);
+        let tilt_j = self.scene.tilt_kinetic_j;
         let bound = if kinetic_j == 0.0 {
             0.0
         } else if self.energy_floor_j > 0.0 {
-            self.scene.rho_max * (kinetic_j / self.energy_floor_j).min(ENERGY_RATIO_CAP)
+            // The floor is the smallest barrier at any heading, so the spin's
+            // energy plus the largest tilt energy over it bounds every line.
+            let most_tilt_j = tilt_j.iter().fold(0.0f64, |a, &b| a.max(b));
+            self.scene.rho_max
+                * ((kinetic_j + most_tilt_j) / self.energy_floor_j).min(ENERGY_RATIO_CAP)
         } else {
             self.scene.rho_max * ENERGY_RATIO_CAP
         };
@@ -270,6 +280,7 @@ impl<'a> Tube<'a> {
             let (ratio, energy_side) = ye.index_on_slope(
                 w.lo,
                 w.hi,
+                tilt_j,
                 sin_alpha,
                 self.scene.cos_slope,
                 (s.lo, s.hi),
@@ -425,6 +436,7 @@ mod tests {
             first: None,
             gyro_w_radps: None,
             tilt_load_mps2: Loads::ZERO,
+            tilt_kinetic_j: [0.0; 4],
         }
     }
 

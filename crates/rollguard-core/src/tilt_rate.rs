@@ -134,6 +134,24 @@ impl TiltRate {
         }
     }
 
+    /// The kinetic energy ½·I_l·ω_l² the body rates carry toward each tip
+    /// line ([`SIDES`] order: left, right, front, rear), J (0 for a line
+    /// the chassis rotates away from; a non-finite rate gives infinity).
+    /// The yaw-energy margin adds it to the spin's
+    /// ([`crate::energy::YawEnergy::index_on_slope`]).
+    pub fn kinetic_j(&self, roll_radps: f64, pitch_radps: f64) -> [f64; 4] {
+        let rates = [-roll_radps, roll_radps, pitch_radps, -pitch_radps];
+        let mut out = [0.0; 4];
+        for ((o, rate), half_i) in out.iter_mut().zip(rates).zip(self.half_inertia_kgm2) {
+            if rate.is_nan() || rate.is_infinite() {
+                *o = f64::INFINITY;
+            } else if rate > 0.0 {
+                *o = half_i * rate * rate;
+            }
+        }
+        out
+    }
+
     fn load_toward(&self, slot: usize, rate_radps: f64, cos_slope: f64) -> f64 {
         let (Some(&half_i), Some(&mr), Some(&(beta, tan_beta))) = (
             self.half_inertia_kgm2.get(slot),

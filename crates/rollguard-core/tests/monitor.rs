@@ -834,3 +834,76 @@ fn a_bad_roll_or_pitch_rate_fails_safe_and_names_its_axis() {
     m.observe_angular_velocity(0.02, [0.0, 0.0, 0.2]).unwrap();
     assert_ne!(m.step(0.02, &s(0.02), cmd).class, Class::Unknown);
 }
+
+/// The yaw-energy margin and the tilt-rate load each checked one rotation:
+/// a top-box Jackal spinning in place at 2 rad/s (its spin's energy below
+/// the barrier over an axle) while pitching at 1 rad/s toward its front
+/// line (that energy alone read as a load keeps the index at 0.76) passed,
+/// though the two energies can go into the same line together. The margin
+/// now adds the rock's energy toward each line to the spin's.
+#[test]
+fn a_spin_and_a_pitch_toward_one_axle_are_checked_together() {
+    let (spin, pitch) = (-2.0, 1.0);
+    let decide = |rates: [f64; 3]| {
+        let mut m = top_box(Mode::Brake);
+        m.observe_angular_velocity(0.0, rates).unwrap();
+        let w = rates[2];
+        m.step(0.0, &state(0.0, 0.0, 0.0, w, 0.0), Twist::new(0.0, w))
+    };
+    let spin_alone = decide([0.0, 0.0, spin]);
+    assert_eq!(spin_alone.action, Action::Pass, "{spin_alone:?}");
+    let pitch_alone = decide([0.0, pitch, 0.0]);
+    assert_eq!(pitch_alone.action, Action::Pass, "{pitch_alone:?}");
+    let both = decide([0.0, pitch, spin]);
+    assert_ne!(both.action, Action::Pass, "{both:?}");
+    assert!(both.peak_index > 0.8, "{both:?}");
+    // Pitching away from the front (nose up) toward the rear line, whose
+    // barrier is the same for this centred CG: also checked together.
+    let back = decide([0.0, -pitch, spin]);
+    assert_ne!(back.action, Action::Pass, "{back:?}");
+    // A roll toward a side line, whose barrier is far higher than an
+    // axle's, adds too little to matter: the spin's own decision.
+    let roll = decide([pitch, 0.0, spin]);
+    assert_eq!(roll.action, Action::Pass, "{roll:?}");
+}
+
+/// Regression (the safety-invariant property, a case it found): a stock
+/// Jackal on 44.6° at 51° from the fall line, almost still, asked to stop,
+/// then for 1.5 m/s with a hard turn, then 1.6 m/s straight. Braking loads
+/// its front past the limit, so the stop is the drive-under-CG speed-up
+/// toward the command (0.03 -> 0.22 m/s, checked). On the third tick the
+/// shaped command passed, so the stop's tube was never computed, and the
+/// brake mode's release hold output the next speed-up step (0.41 m/s)
+/// unchecked: its tube peaks at 0.806 over the 0.8 limit while the plain
+/// stop passes. A hold now outputs only a stop the check vouches for.
+#[test]
+fn a_release_hold_never_outputs_a_speed_up_the_check_fails() {
+    let p = presets::jackal();
+    let (v_max, w_max) = (p.limits.v_max_mps, p.limits.w_max_radps);
+    let mut m = Monitor::new(p, Settings::default()).unwrap();
+    let s = |t: f64| MeasuredState {
+        twist: Twist::new(0.016082081409805236 * v_max, -0.43661678952701916 * w_max),
+        attitude: Attitude::new(
+            44.62238812235589f64.to_radians(),
+            51.195790157349784f64.to_radians(),
+        ),
+        stamp_s: t,
+    };
+    let cmds = [
+        (0.0, 0.0),
+        (0.7570807077513764, -0.9258825666929011),
+        (0.7948622028522987, 0.0),
+    ];
+    for (k, (cv, cw)) in cmds.into_iter().enumerate() {
+        let t = 0.02 * k as f64;
+        let recoverable = m.is_recoverable(t, &s(t));
+        let d = m.step(t, &s(t), Twist::new(cv * v_max, cw * w_max));
+        let a = m.assess_command(&s(t), d.output);
+        assert!(recoverable, "tick {k}");
+        assert!(
+            a.ok,
+            "tick {k}: output {:?} ({:?}) peaks at {}",
+            d.output, d.reason, a.peak_index
+        );
+    }
+}
