@@ -16,8 +16,11 @@ USAGE:
                    [--name NAME] [--namespace NS] [--use-sim-time]
 
 OPTIONS:
-    --platform P     built-in name (husky-a200-ros2 for a Husky on ROS 2, husky, jackal, ...)
-                     or a platform file [default: husky]
+    --platform P     built-in name (husky-a200-ros2, husky, jackal, ...) or a platform file
+                     [default: husky-a200-ros2: a Husky on Clearpath's ROS 2 stack, the
+                     one this node talks to, with its controller's limits and turn-rate
+                     bounds fitted on real Husky logs; `husky` is the ROS 1 Gazebo model,
+                     whose 3 rad/s^2 turn braking the ROS 2 controller's 1.0 cannot give]
     --config FILE    monitor and node settings (config/monitor.example.toml documents every key)
     --domain-id N    DDS domain [default: [node] domain_id, else ROS_DOMAIN_ID, else 0]
     --name NAME      node name [default: [node] name, `rollguard`]
@@ -36,6 +39,10 @@ Exit 0 on a signal; 1 if DDS fails; 2 on bad arguments or a bad platform,
 configuration file or ROS_DOMAIN_ID, before anything is published.
 ";
 
+/// The platform a node believes without --platform: the Husky on the ROS 2
+/// stack the node talks to (see HELP).
+const DEFAULT_PLATFORM: &str = "husky-a200-ros2";
+
 static STOP: AtomicBool = AtomicBool::new(false);
 
 #[cfg(unix)]
@@ -46,7 +53,7 @@ extern "C" fn on_signal(_: libc::c_int) {
 /// Runs the subcommand.
 pub fn run(argv: Vec<OsString>) -> Result<()> {
     let mut p = lexopt::Parser::from_args(argv);
-    let mut platform = "husky".to_string();
+    let mut platform = DEFAULT_PLATFORM.to_string();
     let mut config = None;
     let (mut domain, mut name, mut namespace) = (None, None, None);
     let mut use_sim_time = false;
@@ -185,4 +192,24 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
         published.ticks, published.commands, published.failed
     );
     Ok(())
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+
+    /// The node's default was `husky`, the ROS 1 Gazebo model: a Husky
+    /// run through Clearpath's ROS 2 controller (max_acceleration 1.0 on
+    /// both axes) cannot brake its turn at that file's 3 rad/s^2 nor its
+    /// speed at 1.5 m/s^2, so every stop the monitor planned was shorter
+    /// than the robot's.
+    #[test]
+    fn the_nodes_default_platform_brakes_no_faster_than_the_ros2_controller_allows() {
+        let p = rollguard_config::load_platform(DEFAULT_PLATFORM)
+            .unwrap()
+            .platform;
+        assert!(p.limits.yaw_brake_decel_radps2 <= 1.0, "{:?}", p.limits);
+        assert!(p.limits.brake_decel_mps2 <= 1.0, "{:?}", p.limits);
+    }
 }
