@@ -79,6 +79,44 @@ pub const BUILTIN_PLATFORMS: &[(&str, &str)] = &[
         "jackal-top-box",
         include_str!("../../../platforms/jackal-top-box.toml"),
     ),
+    // The campaigns' monitors: each scenario's platforms calibrated on
+    // themselves (scripts/sim-calibrate.py).
+    (
+        "random-slopes-husky-gazebo-calibrated",
+        include_str!("../../../platforms/random-slopes-husky-gazebo-calibrated.toml"),
+    ),
+    (
+        "random-slopes-jackal-calibrated",
+        include_str!("../../../platforms/random-slopes-jackal-calibrated.toml"),
+    ),
+    (
+        "field-husky-calibrated",
+        include_str!("../../../platforms/field-husky-calibrated.toml"),
+    ),
+    (
+        "field-husky-ur5e-stowed-calibrated",
+        include_str!("../../../platforms/field-husky-ur5e-stowed-calibrated.toml"),
+    ),
+    (
+        "field-husky-ur5e-reaching-calibrated",
+        include_str!("../../../platforms/field-husky-ur5e-reaching-calibrated.toml"),
+    ),
+    (
+        "field-husky-mast-calibrated",
+        include_str!("../../../platforms/field-husky-mast-calibrated.toml"),
+    ),
+    (
+        "field-husky-mast-200Nm-calibrated",
+        include_str!("../../../platforms/field-husky-mast-200Nm-calibrated.toml"),
+    ),
+    (
+        "field-jackal-calibrated",
+        include_str!("../../../platforms/field-jackal-calibrated.toml"),
+    ),
+    (
+        "field-jackal-top-box-calibrated",
+        include_str!("../../../platforms/field-jackal-top-box-calibrated.toml"),
+    ),
 ];
 
 /// A platform with where it came from.

@@ -97,7 +97,8 @@ pub struct RawPlatformChoice {
     #[serde(default)]
     pub label: Option<String>,
     /// What the monitor believes, if not the simulated platform (e.g. a
-    /// file fitted by `rollguard calibrate`).
+    /// file fitted by `rollguard calibrate`); with `wheel_speed_max_mps`
+    /// set, its wheel limit must be that one.
     pub monitor_platform: Option<String>,
     pub wheel_speed_max_mps: Option<f64>,
     pub wheel_torque_max_nm: f64,
@@ -777,6 +778,19 @@ impl Scenario {
                 }
                 None => p,
             };
+            // A table that lifts the simulated wheel limit must not leave its
+            // monitor believing a slower robot (its model would saturate
+            // where the wheels do not).
+            if let Some(w) = pc.wheel_speed_max_mps {
+                check(
+                    path,
+                    "platform.monitor_platform",
+                    believed.limits.wheel_speed_max_mps == w,
+                    "a file with the table's wheel_speed_max_mps (the monitor must know the \
+                     simulated robot's wheel limit)",
+                    believed.limits.wheel_speed_max_mps,
+                )?;
+            }
             platforms.push(PlatformEntry {
                 label: pc.label.clone().unwrap_or_else(|| pc.name.clone()),
                 simulated: p,

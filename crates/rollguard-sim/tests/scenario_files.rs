@@ -151,11 +151,11 @@ fn monitor_platform_paths_resolve_against_the_scenario_file_not_the_working_dire
     let jackal = include_str!("../../../platforms/jackal.toml");
     std::fs::write(sub.join("believed.toml"), jackal).unwrap();
     let text = PAPER.replacen(
-        "name = \"husky-gazebo\"\n",
-        "name = \"husky-gazebo\"\nmonitor_platform = \"believed.toml\"\n",
+        "monitor_platform = \"husky-gazebo-calibrated\"\n",
+        "monitor_platform = \"believed.toml\"\n",
         1,
     );
-    assert!(text.contains("monitor_platform"));
+    assert!(text.contains("monitor_platform = \"believed.toml\""));
     let path = sub.join("paper.toml");
     std::fs::write(&path, &text).unwrap();
     // The working directory (the crate's folder under cargo test) has no
@@ -219,4 +219,28 @@ fn every_field_trial_starts_where_the_vehicle_can_hold_at_rest() {
         e.contains("terrain.start_grip_margin") && e.contains("-0.5"),
         "{e}"
     );
+}
+
+/// A table that lifts the simulated wheel limit (the field campaign's
+/// 200 N m mast Husky, 2.2 m/s) must not leave its monitor believing the
+/// stock 1.0 m/s: its model would saturate where the wheels do not.
+#[test]
+fn a_monitor_platform_slower_than_the_tables_wheel_limit_is_refused() {
+    let field = include_str!("../../../scenarios/field.toml");
+    let text = field.replacen(
+        "monitor_platform = \"field-husky-mast-200Nm-calibrated\"",
+        "monitor_platform = \"field-husky-mast-calibrated\"",
+        1,
+    );
+    assert_ne!(text, field);
+    let e = Scenario::parse("field.toml", &text)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("platform.monitor_platform")
+            && e.contains("wheel_speed_max_mps")
+            && e.contains('1'),
+        "{e}"
+    );
+    assert!(Scenario::parse("field.toml", field).is_ok());
 }

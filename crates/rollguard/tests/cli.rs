@@ -278,14 +278,13 @@ fn simulated_drive_calibrates_into_the_file_a_campaign_monitor_uses() {
     // calibration changes.
     assert_is_shipped_fit(root, "husky-gazebo-calibrated", &j);
     let paper = std::fs::read_to_string(format!("{root}/scenarios/paper-40deg.toml")).unwrap();
+    // The shipped scenario's monitor believes husky-gazebo-calibrated: point
+    // it at the fresh fit instead.
     let scenario = paper.replace(
-        "name = \"husky-gazebo\"\n",
-        &format!(
-            "name = \"husky-gazebo\"\nmonitor_platform = \"{}\"\n",
-            fitted.display()
-        ),
+        "monitor_platform = \"husky-gazebo-calibrated\"\n",
+        &format!("monitor_platform = \"{}\"\n", fitted.display()),
     );
-    assert!(scenario.contains("monitor_platform"));
+    assert!(scenario.contains(&format!("monitor_platform = \"{}\"", fitted.display())));
     let sc = dir.join("paper-fitted.toml");
     std::fs::write(&sc, scenario).unwrap();
     let (code, out, err) = rollguard(&[
@@ -397,27 +396,41 @@ fn replay_of_a_simulated_trial_agrees_with_the_monitor_that_ran_in_it() {
     let sim = states(&bag, "/rollguard/state");
     let replayed = states(&out.join("replay.mcap"), "/rollguard/replay/state");
     assert!(sim.len() > 100 && replayed.len() > 100);
-    let mut agree = 0;
-    for (t, (action, v, w)) in &sim {
+    let same = |x: &(String, f64, f64), y: &(String, f64, f64)| {
+        x.0 == y.0 && (x.1 - y.1).abs() < 1e-6 && (x.2 - y.2).abs() < 1e-6
+    };
+    let (mut agree, mut shifted, mut other) = (0, 0, Vec::new());
+    for (k, (t, decision)) in sim.iter().enumerate() {
         let i = replayed.partition_point(|(r, _)| r <= t);
-        if i > 0 {
-            let (a, rv, rw) = &replayed[i - 1].1;
-            if a == action && (rv - v).abs() < 1e-6 && (rw - w).abs() < 1e-6 {
-                agree += 1;
-            }
+        let Some((_, r)) = i.checked_sub(1).and_then(|i| replayed.get(i)) else {
+            continue;
+        };
+        if same(r, decision) {
+            agree += 1;
+        } else if [k.wrapping_sub(1), k + 1]
+            .iter()
+            .any(|&n| sim.get(n).is_some_and(|(_, d)| same(r, d)))
+        {
+            // The first or last tick of a 0.3 s release hold, timed on the
+            // bag's nanosecond log clock in replay and on the simulator's
+            // f64 clock in the loop: the same decision one tick off.
+            shifted += 1;
+        } else {
+            other.push((t, decision, r));
         }
     }
     let frac = agree as f64 / sim.len() as f64;
     eprintln!(
-        "replay agrees with the in-loop monitor on {agree} of {} ticks",
+        "replay agrees with the in-loop monitor on {agree} of {} ticks, {shifted} one tick off",
         sim.len()
     );
-    // 466 of 472 (2026-12-16): the six others are the last or first tick of
-    // a 0.3 s release hold, timed on the bag's nanosecond log clock in
-    // replay and on the simulator's f64 clock in the loop. With the wrong
-    // platform (replay's old default) it was 257.
+    // 466 of 472 (2026-12-16, the paper's bounds): the six others were hold
+    // edges. With the calibrated bounds (2026-12-17) the monitor holds far
+    // more often: 454, the 18 others each a hold edge one tick off. With
+    // the wrong platform (replay's old default) it was 257 of 472.
+    assert!(other.is_empty(), "replay decided otherwise: {other:?}");
     assert!(
-        frac >= 0.98,
+        frac >= 0.95,
         "replay agrees with the in-loop monitor on {frac:.3} of ticks"
     );
     std::fs::remove_dir_all(&dir).ok();
@@ -1088,6 +1101,93 @@ fn assert_file_is_fit(path: &str, j: &serde_json::Value) {
         value("beta_m"),
         format!("{:?}", j["beta_m"].as_f64().unwrap_or(f64::NAN)),
         "{name}"
+    );
+}
+
+/// Runs `scripts/sim-calibrate.py` on `scenario` with this build and holds
+/// every file it writes to the one shipped in `platforms/`, byte for byte:
+/// the campaigns' monitors believe these (issue 11 item 6), so when the
+/// simulator or the calibration changes they must be regenerated (the
+/// command is in each file's header).
+fn assert_shipped_sim_calibrations(scenario: &str, expected: &[&str]) {
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
+    let dir = std::env::temp_dir().join(format!(
+        "rollguard-simcal-{scenario}-{}",
+        std::process::id()
+    ));
+    let out = Command::new("python3")
+        .arg(format!("{root}/scripts/sim-calibrate.py"))
+        .arg(env!("CARGO_BIN_EXE_rollguard"))
+        .arg(format!("{root}/scenarios/{scenario}.toml"))
+        .arg(&dir)
+        .output()
+        .expect("python3 runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let mut written: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    written.sort();
+    let mut want: Vec<String> = expected.iter().map(|n| format!("{n}.toml")).collect();
+    want.sort();
+    assert_eq!(written, want);
+    for name in expected {
+        let fresh = std::fs::read_to_string(dir.join(format!("{name}.toml"))).unwrap();
+        let shipped = std::fs::read_to_string(format!("{root}/platforms/{name}.toml")).unwrap();
+        assert!(
+            fresh == shipped,
+            "platforms/{name}.toml is not the fit of its drives: regenerate it with \
+             scripts/sim-calibrate.py (its header says how)"
+        );
+        // And it is the built-in name the scenario's monitor_platform takes.
+        let (code, _, err) = rollguard(&[
+            "assess",
+            "--platform",
+            name,
+            "--slope-deg",
+            "0",
+            "--heading-deg",
+            "0",
+            "--v",
+            "0",
+            "--w",
+            "0",
+        ]);
+        assert_eq!(code, 0, "{err}");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// random-slopes' two platforms, each fitted at mu 0.8 and 3.
+#[test]
+fn the_shipped_sim_calibrations_are_the_fits_of_their_drives_random_slopes() {
+    assert_shipped_sim_calibrations(
+        "random-slopes",
+        &[
+            "random-slopes-husky-gazebo-calibrated",
+            "random-slopes-jackal-calibrated",
+        ],
+    );
+}
+
+/// The field campaign's seven platforms, each fitted at mu 0.5 and 1.2.
+#[test]
+fn the_shipped_sim_calibrations_are_the_fits_of_their_drives_field() {
+    assert_shipped_sim_calibrations(
+        "field",
+        &[
+            "field-husky-calibrated",
+            "field-husky-ur5e-stowed-calibrated",
+            "field-husky-ur5e-reaching-calibrated",
+            "field-husky-mast-calibrated",
+            "field-husky-mast-200Nm-calibrated",
+            "field-jackal-calibrated",
+            "field-jackal-top-box-calibrated",
+        ],
     );
 }
 
