@@ -116,8 +116,18 @@ pub struct Calibration {
     pub envelope: Envelope,
     /// Held-out coverage: fit on even steps, test on odd, and back; mean.
     pub heldout_coverage: f64,
-    /// The forward-speed envelope in |v_c| (Eq. 11's second quadratic).
+    /// The forward-speed envelope in |v_c| (Eq. 11's second quadratic):
+    /// over the moving steps where [`Calibration::speed_envelope_w`]
+    /// exists, else over every step.
     pub speed_envelope: Envelope,
+    /// The forward-speed envelope in |ω_c| over the in-place steps
+    /// (|v_c| < [`IN_PLACE_MPS`]): a spin's drift is not a speed error of
+    /// a robot at rest, so it is bounded by the turn it comes with
+    /// (`speed_vs_w`) instead of raising the bound at every speed. The file's
+    /// speed bound is the sum of the two, which contains every step (each
+    /// envelope contains its own steps and neither is negative). None
+    /// where fewer than two in-place steps have a speed.
+    pub speed_envelope_w: Option<Envelope>,
     /// Whether the speed envelope is plausible enough to write into the
     /// fitted file (its bound at v_max is below v_max).
     pub speed_envelope_used: bool,
@@ -160,6 +170,10 @@ pub enum CalibrationError {
     #[error("found {0} usable steps; need at least 4 with turning")]
     TooFewSteps(usize),
 }
+
+/// A step whose |commanded speed| is below this, m/s, is an in-place step
+/// for the speed bound ([`Calibration::speed_envelope_w`]).
+pub const IN_PLACE_MPS: f64 = 0.05;
 
 /// RMS and largest |measured − predicted| over the pairs, rad/s.
 pub(crate) fn score(pairs: impl Iterator<Item = (f64, f64)>) -> PredictorScore {
@@ -445,11 +459,33 @@ pub fn calibrate_steps(
     // A truth without positions (the IMU's gyro) has no speed at all: the
     // base file's speed bound is kept, with no held-out figure.
     let has_speed = all.iter().any(|s| !s.v_measured.is_empty());
-    let (speed_envelope, speed_heldout_coverage) = if has_speed {
-        fit_channel(&everything, &halves, opt, v_max, &|s| {
-            (!s.v_measured.is_empty()).then(|| (s.cmd.0.abs(), &s.v_measured, model_v(s.cmd)))
+    let in_place = |s: &Step| s.cmd.0.abs() < IN_PLACE_MPS;
+    let speed_of = |s: &Step| !s.v_measured.is_empty();
+    let split = all.iter().filter(|s| speed_of(s) && in_place(s)).count() >= 2
+        && all.iter().filter(|s| speed_of(s) && !in_place(s)).count() >= 2;
+    let speed_envelope_w = if has_speed && split {
+        fit_channel(&everything, &halves, opt, base.limits.w_max_radps, &|s| {
+            (speed_of(s) && in_place(s)).then(|| (s.cmd.1.abs(), &s.v_measured, model_v(s.cmd)))
         })
-        .ok_or(CalibrationError::TooFewSteps(all.len()))?
+    } else {
+        None
+    };
+    let (speed_envelope, speed_heldout_coverage) = if has_speed {
+        let moving_only = speed_envelope_w.is_some();
+        let (v_env, v_cov) = fit_channel(&everything, &halves, opt, v_max, &|s| {
+            (speed_of(s) && !(moving_only && in_place(s)))
+                .then(|| (s.cmd.0.abs(), &s.v_measured, model_v(s.cmd)))
+        })
+        .ok_or(CalibrationError::TooFewSteps(all.len()))?;
+        // Held out, the two channels' coverages weighted by their points.
+        let cov = match &speed_envelope_w {
+            Some((w_env, w_cov)) => {
+                let (nv, nw) = (v_env.points.len() as f64, w_env.points.len() as f64);
+                (v_cov * nv + w_cov * nw) / (nv + nw)
+            }
+            None => v_cov,
+        };
+        (v_env, cov)
     } else {
         let q = base.error_bounds.speed_vs_v;
         (
@@ -472,9 +508,14 @@ pub fn calibrate_steps(
     };
     // An error bound as large as the top speed says the ground truth cannot
     // resolve speed (ICP glitches, a slipping robot): keep the base file's.
+    let speed_envelope_w = speed_envelope_w.map(|(e, _)| e);
     let speed_envelope_used = has_speed && {
-        let c = speed_envelope.coefficients;
-        c[0] * v_max * v_max + c[1] * v_max + c[2] < v_max
+        let at = |c: [f64; 3], x: f64| c[0] * x * x + c[1] * x + c[2];
+        let w_max = base.limits.w_max_radps;
+        let (w0, w1) = speed_envelope_w.as_ref().map_or((0.0, 0.0), |e| {
+            (at(e.coefficients, 0.0), at(e.coefficients, w_max))
+        });
+        at(speed_envelope.coefficients, v_max) + w0 < v_max && w1 < v_max
     };
     let speed_command = v_score(&|st| st.cmd.0);
     let speed_model = v_score(&|st| model_v(st.cmd));
@@ -503,6 +544,7 @@ pub fn calibrate_steps(
         envelope,
         heldout_coverage,
         speed_envelope,
+        speed_envelope_w,
         speed_envelope_used,
         speed_heldout_coverage,
         speed_command,
@@ -533,6 +575,8 @@ pub fn fitted_platform_text(base_text: &str, c: &Calibration, provenance: &str) 
         c.heldout_coverage,
         if c.speed_envelope.points.is_empty() {
             "# speed_vs_v and speed_vs_w are the base file's: the ground truth has no positions (the IMU gyro), so it has no speed.\n".to_string()
+        } else if c.speed_envelope_used && c.speed_envelope_w.is_some() {
+            format!("# speed_vs_v (moving steps) and speed_vs_w (in-place steps' drift) are fitted (model RMS {:.4} m/s, held-out coverage {:.3}).\n", c.speed_model.rms_mps, c.speed_heldout_coverage)
         } else if c.speed_envelope_used {
             format!("# speed_vs_v is fitted (model RMS {:.4} m/s, held-out coverage {:.3}); speed_vs_w is zeroed likewise.\n", c.speed_model.rms_mps, c.speed_heldout_coverage)
         } else {
@@ -558,9 +602,13 @@ pub fn fitted_platform_text(base_text: &str, c: &Calibration, provenance: &str) 
                 "speed_vs_v = [{:?}, {:?}, {:?}]  # fitted envelope, m/s (written exactly)",
                 sv[0], sv[1], sv[2]
             )),
-            "speed_vs_w" if c.speed_envelope_used => Some(
-                "speed_vs_w = [0.0, 0.0, 0.0]  # folded into speed_vs_v by the fit".to_string(),
-            ),
+            "speed_vs_w" if c.speed_envelope_used => Some(match &c.speed_envelope_w {
+                Some(w) => format!(
+                    "speed_vs_w = [{:?}, {:?}, {:?}]  # fitted envelope of the in-place steps' drift, m/s (written exactly)",
+                    w.coefficients[0], w.coefficients[1], w.coefficients[2]
+                ),
+                None => "speed_vs_w = [0.0, 0.0, 0.0]  # folded into speed_vs_v by the fit".to_string(),
+            }),
             _ => None,
         };
         out.push_str(&replaced.unwrap_or_else(|| line.to_string()));
@@ -612,6 +660,54 @@ mod tests {
             name: name.into(),
             steps,
         }
+    }
+
+    /// The field campaign's top-box Jackal spins in place with its body
+    /// drifting at up to 0.48 m/s; folded into one bound in |v_c| that
+    /// drift sat at v_c = 0 and told the monitor a robot at rest might be
+    /// moving at 0.48 m/s: every state "unsafe", 100 % of its ticks
+    /// intervening. The in-place steps' drift is now bounded in |ω_c|
+    /// (speed_vs_w) and the moving steps' error in |v_c|; the sum contains
+    /// every step, and at rest it is nil.
+    #[test]
+    fn a_spins_drift_is_bounded_by_its_turn_not_at_every_speed() {
+        let mut drifting = log("drift", Some(1.05));
+        for s in &mut drifting.steps {
+            let drift = if s.cmd.0 == 0.0 {
+                0.3 * s.cmd.1.abs()
+            } else {
+                0.02
+            };
+            s.v_measured = s.v_measured.iter().map(|v| v + drift).collect();
+        }
+        let base = rollguard_core::presets::husky();
+        let fit = calibrate_logs(&[drifting.clone()], &base, &Options::default()).unwrap();
+        let c = &fit.calibration;
+        let w = c.speed_envelope_w.as_ref().unwrap();
+        let at = |q: [f64; 3], x: f64| q[0] * x * x + q[1] * x + q[2];
+        // Every step inside the summed bound.
+        for s in &drifting.steps {
+            let bound = at(c.speed_envelope.coefficients, s.cmd.0.abs())
+                + at(w.coefficients, s.cmd.1.abs());
+            for v in &s.v_measured {
+                assert!(
+                    (v - s.cmd.0).abs() <= bound + 1e-9,
+                    "{:?}: {v} > {bound}",
+                    s.cmd
+                );
+            }
+        }
+        // At rest the bound is the two floors: far under the 0.3 m/s drift
+        // of a 1 rad/s spin (the one-variable fit's floor).
+        let rest = at(c.speed_envelope.coefficients, 0.0) + at(w.coefficients, 0.0);
+        assert!(rest < 0.05, "{rest}");
+        assert!(at(w.coefficients, 1.0) >= 0.3 - 1e-9);
+        let text = fitted_platform_text(include_str!("../../../platforms/husky.toml"), c, "test");
+        assert!(
+            text.lines()
+                .any(|l| l.starts_with("speed_vs_w = [") && !l.contains("[0.0, 0.0, 0.0]")),
+            "{text}"
+        );
     }
 
     #[test]

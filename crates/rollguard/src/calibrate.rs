@@ -763,7 +763,10 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
             "skipped": l.skipped,
         })),
         "speed_error_vs_v": [num(sv[0]), num(sv[1]), num(sv[2])],
-        "speed_error_vs_w": [0.0, 0.0, 0.0],
+        "speed_error_vs_w": c.speed_envelope_w.as_ref().map_or(
+            json!([0.0, 0.0, 0.0]),
+            |w| json!([num(w.coefficients[0]), num(w.coefficients[1]), num(w.coefficients[2])]),
+        ),
         "speed_heldout_coverage": num(c.speed_heldout_coverage),
         "speed_envelope_used": c.speed_envelope_used,
         "speed_predictors": {
@@ -864,8 +867,20 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
             c.speed_model.rms_mps,
             c.speed_model.max_mps
         );
+        let moving = if c.speed_envelope_w.is_some() {
+            " (moving steps)"
+        } else {
+            ""
+        };
+        if let Some(w) = &c.speed_envelope_w {
+            let sw = w.coefficients;
+            println!(
+                "  envelope |e_v| <= {:.4} w² + {:.4} |w| + {:.4}   (in-place steps' drift, in |w_c|)",
+                sw[0], sw[1], sw[2]
+            );
+        }
         println!(
-            "  envelope |e_v| <= {:.4} v² + {:.4} |v| + {:.4}   held-out coverage {:.3}{}",
+            "  envelope |e_v| <= {:.4} v² + {:.4} |v| + {:.4}{moving}   held-out coverage {:.3}{}",
             sv[0],
             sv[1],
             sv[2],
