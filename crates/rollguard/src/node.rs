@@ -40,8 +40,9 @@ configuration file or ROS_DOMAIN_ID, before anything is published.
 ";
 
 /// The platform a node believes without --platform: the Husky on the ROS 2
-/// stack the node talks to (see HELP).
-const DEFAULT_PLATFORM: &str = "husky-a200-ros2";
+/// stack the node talks to (see HELP); `rollguard replay` takes it too for a
+/// bag that does not say.
+pub(crate) const DEFAULT_PLATFORM: &str = "husky-a200-ros2";
 
 static STOP: AtomicBool = AtomicBool::new(false);
 

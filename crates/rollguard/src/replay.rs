@@ -19,8 +19,9 @@ USAGE:
 
 The platform and the monitor settings are the bag's own when it says how it
 was made (`rollguard sim --log` records them in a `rollguard` metadata
-record); --platform and --config override them; else `husky` and the
-defaults.
+record); --platform and --config override them; else the node's defaults
+(husky-a200-ros2, the Husky on Clearpath's ROS 2 stack, and the default
+monitor settings), so that a bag replays as `rollguard node` would have run.
 
 Feeds the bag's commands (cmd_vel_in: TwistStamped or Twist), odometry (odom)
 and IMU (imu) through the same supervisor and Monitor::step the node runs,
@@ -146,7 +147,10 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
             )?,
             "the bag's metadata",
         ),
-        (None, None) => (rollguard_config::load_platform("husky")?, "the default"),
+        (None, None) => (
+            rollguard_config::load_platform(crate::node::DEFAULT_PLATFORM)?,
+            "the default",
+        ),
     };
     let settings_from = match (&config, from_bag("monitor_toml")) {
         (Some(_), _) => "--config",

@@ -497,6 +497,10 @@ fn replay_of_a_bag_with_a_one_hour_gap_reports_the_gap_and_stays_the_size_of_its
     ]);
     assert_eq!(code, 0, "{err}");
     let s: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    // A bag that does not say which robot replays as the node's default
+    // (the Husky on the ROS 2 stack), not the ROS 1 Gazebo model.
+    assert_eq!(s["platform"], "husky-a200-ros2", "{s}");
+    assert_eq!(s["platform_from"], "the default", "{s}");
     let gaps = s["gaps"].as_array().unwrap();
     assert_eq!(gaps.len(), 1, "{s}");
     let length = gaps[0]["length_s"].as_f64().unwrap();
