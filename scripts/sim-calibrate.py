@@ -93,7 +93,11 @@ def main():
                 [rg, "calibrate", *bags, "--platform", base, "--out", "whole.toml"],
                 cwd=work, check=True, capture_output=True)
             whole = open(f"{work}/whole.toml").read()
-            first = open(f"{repo}/platforms/{base}.toml").read().split("\n", 1)[0]
+            shipped = f"{repo}/platforms/{base}.toml"
+            if not os.path.exists(shipped):
+                sys.exit(f"[[platform]] {label}: wheel_speed_max_mps with a platform that is not "
+                         f"built in ({base}) is not supported here; fit it by hand")
+            first = open(shipped).read().split("\n", 1)[0]
             whole = whole[whole.index(first):]
             whole, n = re.subn(
                 r"^wheel_speed_max_mps = .*$",
