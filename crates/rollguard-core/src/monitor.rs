@@ -776,8 +776,6 @@ impl<M: MotionModel> Monitor<M> {
         }
     }
 
-    /// Phase 1 executing `cmd` through the model (widened by the error
-    /// bounds), then phase 2.
     /// The stop to output and its tube, with the drive-under-CG speed-up
     /// `recovery` where it applies: the speed-up is the answer only where
     /// the check vouches for it, or where the plain stop fails too (there it
@@ -810,6 +808,29 @@ impl<M: MotionModel> Monitor<M> {
         }
     }
 
+    /// The stop a release hold outputs and its tube: the stop already
+    /// checked this step (`brake`), else [`Self::vouched_stop`]'s, whose
+    /// choice updates `stop` and `recovery`.
+    fn held_stop(
+        &self,
+        scene: &Scene,
+        start: Twist,
+        brake: Option<TubeResult>,
+        stop: &mut Twist,
+        recovery: &mut Option<Twist>,
+    ) -> TubeResult {
+        match brake {
+            Some(b) => b,
+            None => {
+                let (s, b, r) = self.vouched_stop(scene, start, *recovery);
+                (*stop, *recovery) = (s, r);
+                b
+            }
+        }
+    }
+
+    /// Phase 1 executing `cmd` through the model (widened by the error
+    /// bounds), then phase 2.
     fn command_tube(&self, scene: &Scene, start: Twist, cmd: Twist) -> TubeResult {
         self.command_tube_as(scene, start, cmd, false)
     }
@@ -1051,14 +1072,7 @@ impl<M: MotionModel> Monitor<M> {
                 if scale == 1.0 && held && reason != Reason::RiskLowering {
                     scale = 0.0;
                     reason = Reason::ReleaseHold;
-                    out_tube = match brake {
-                        Some(b) => b,
-                        None => {
-                            let (s, b, r) = self.vouched_stop(scene, state.twist, recovery);
-                            (stop, recovery) = (s, r);
-                            b
-                        }
-                    };
+                    out_tube = self.held_stop(scene, state.twist, brake, &mut stop, &mut recovery);
                 }
             }
             Mode::Limit => {
@@ -1077,14 +1091,7 @@ impl<M: MotionModel> Monitor<M> {
                 {
                     scale = 0.0;
                     reason = Reason::ReleaseHold;
-                    out_tube = match brake {
-                        Some(b) => b,
-                        None => {
-                            let (s, b, r) = self.vouched_stop(scene, state.twist, recovery);
-                            (stop, recovery) = (s, r);
-                            b
-                        }
-                    };
+                    out_tube = self.held_stop(scene, state.twist, brake, &mut stop, &mut recovery);
                 }
                 if let Some(prev) = prev_now_s.filter(|_| reason != Reason::RiskLowering) {
                     let cap =
