@@ -233,10 +233,24 @@ pub(crate) fn load_platform_at(
     dir: Option<&Path>,
     depth: usize,
 ) -> Result<LoadedPlatform, ConfigError> {
+    let (text, source, file_dir) = platform_source(name_or_path, dir)?;
+    parse_toml::<RawPlatformFile>(&source, &text)?.into_platform_at(
+        &source,
+        file_dir.as_deref(),
+        depth,
+    )
+}
+
+/// The text of a platform given by built-in name or path (relative to
+/// `dir` when given), the name errors call it by, and the directory a
+/// relative `base` in it resolves against (None for a built-in).
+pub(crate) fn platform_source(
+    name_or_path: &str,
+    dir: Option<&Path>,
+) -> Result<(String, String, Option<std::path::PathBuf>), ConfigError> {
     if let Some((name, text)) = BUILTIN_PLATFORMS.iter().find(|(n, _)| *n == name_or_path) {
         let source = format!("built-in {name} (platforms/{name}.toml)");
-        return parse_toml::<RawPlatformFile>(&source, text)?
-            .into_platform_at(&source, None, depth);
+        return Ok((text.to_string(), source, None));
     }
     let given = Path::new(name_or_path);
     let path = match dir {
@@ -247,8 +261,11 @@ pub(crate) fn load_platform_at(
         return Err(ConfigError::UnknownPlatform(path.display().to_string()));
     }
     let text = read(&path)?;
-    let source = path.display().to_string();
-    parse_toml::<RawPlatformFile>(&source, &text)?.into_platform_at(&source, path.parent(), depth)
+    Ok((
+        text,
+        path.display().to_string(),
+        path.parent().map(Path::to_path_buf),
+    ))
 }
 
 /// [`load_platform`] with a relative path resolved against `dir`.

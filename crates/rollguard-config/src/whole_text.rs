@@ -10,10 +10,10 @@
 //! comments, followed by the file's own `[[payload]]` tables. It loads as
 //! the same platform, which it checks.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use crate::platform_file::{RawPlatformFile, MAX_BASE_DEPTH};
-use crate::{load_platform, parse_platform, parse_toml, ConfigError, BUILTIN_PLATFORMS};
+use crate::{load_platform, parse_platform, parse_toml, platform_source, ConfigError};
 
 /// The text of `name_or_path` (a built-in name or a path, as
 /// [`load_platform`] takes it) as a whole platform file: unchanged where it
@@ -40,7 +40,7 @@ fn whole_text_at(
     dir: Option<&Path>,
     depth: usize,
 ) -> Result<String, ConfigError> {
-    let (text, source, file_dir) = read_platform(name_or_path, dir)?;
+    let (text, source, file_dir) = platform_source(name_or_path, dir)?;
     let raw: RawPlatformFile = parse_toml(&source, &text)?;
     let Some(base) = &raw.base else {
         return Ok(text);
@@ -117,39 +117,11 @@ fn renamed(text: &str, name: &str, description: &str) -> String {
     out
 }
 
-/// The text of a built-in or a file, its source name and the directory a
-/// relative `base` in it resolves against.
-fn read_platform(
-    name_or_path: &str,
-    dir: Option<&Path>,
-) -> Result<(String, String, Option<PathBuf>), ConfigError> {
-    if let Some((name, text)) = BUILTIN_PLATFORMS.iter().find(|(n, _)| *n == name_or_path) {
-        return Ok((
-            text.to_string(),
-            format!("built-in {name} (platforms/{name}.toml)"),
-            None,
-        ));
-    }
-    let given = Path::new(name_or_path);
-    let path = match dir {
-        Some(d) if given.is_relative() => d.join(given),
-        _ => given.to_path_buf(),
-    };
-    if !path.exists() {
-        return Err(ConfigError::UnknownPlatform(path.display().to_string()));
-    }
-    let text = crate::files::read_text(&path, crate::MAX_TOML_BYTES, "TOML file")?;
-    Ok((
-        text,
-        path.display().to_string(),
-        path.parent().map(Path::to_path_buf),
-    ))
-}
-
 #[cfg(test)]
 #[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
+    use crate::BUILTIN_PLATFORMS;
 
     #[test]
     fn a_whole_file_comes_back_unchanged() {
