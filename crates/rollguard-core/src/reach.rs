@@ -179,6 +179,9 @@ pub(crate) struct Tube<'a> {
     /// (`YawEnergy::floor_j`): a segment whose ½·I·ω² over it cannot beat
     /// the segment's quasi-static peak skips the exact energy term.
     energy_floor_j: f64,
+    /// The largest of `scene.tilt_kinetic_j`, J: with the floor it bounds
+    /// every line's energy ratio, once per tube instead of per segment.
+    most_tilt_j: f64,
     /// Only pass or fail is wanted (`Tube::start_verdict`): stop at the
     /// first segment over the limit.
     verdict_only: bool,
@@ -215,6 +218,7 @@ impl<'a> Tube<'a> {
                 last: f64::NEG_INFINITY,
             },
             energy_floor_j: scene.energy_floor_j,
+            most_tilt_j: scene.tilt_kinetic_j.iter().fold(0.0f64, |a, &b| a.max(b)),
             verdict_only,
         };
         if verdict_only && !stoppable(scene.brake_decel_mps2) {
@@ -262,15 +266,13 @@ impl<'a> Tube<'a> {
         // barrier reads as a finite, failing index in diagnostics.
         let ye = &self.scene.yaw_energy;
         let kinetic_j = ye.kinetic_j(w.lo, w.hi);
-        let tilt_j = self.scene.tilt_kinetic_j;
         let bound = if kinetic_j == 0.0 {
             0.0
         } else if self.energy_floor_j > 0.0 {
             // The floor is the smallest barrier at any heading, so the spin's
             // energy plus the largest tilt energy over it bounds every line.
-            let most_tilt_j = tilt_j.iter().fold(0.0f64, |a, &b| a.max(b));
             self.scene.rho_max
-                * ((kinetic_j + most_tilt_j) / self.energy_floor_j).min(ENERGY_RATIO_CAP)
+                * ((kinetic_j + self.most_tilt_j) / self.energy_floor_j).min(ENERGY_RATIO_CAP)
         } else {
             self.scene.rho_max * ENERGY_RATIO_CAP
         };
@@ -280,7 +282,7 @@ impl<'a> Tube<'a> {
             let (ratio, energy_side) = ye.index_on_slope(
                 w.lo,
                 w.hi,
-                tilt_j,
+                self.scene.tilt_kinetic_j,
                 sin_alpha,
                 self.scene.cos_slope,
                 (s.lo, s.hi),
