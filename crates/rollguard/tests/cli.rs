@@ -253,21 +253,7 @@ fn calibrate_writes_a_platform_file_assess_accepts() {
 fn simulated_drive_calibrates_into_the_file_a_campaign_monitor_uses() {
     let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
     let dir = std::env::temp_dir().join(format!("rollguard-loop-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let bag = dir.join("drive.mcap");
-    let fitted = dir.join("husky-sim.toml");
-    record_drive(&format!("{root}/scenarios/calibration-drive.toml"), &bag);
-    let (code, out, err) = rollguard(&[
-        "calibrate",
-        bag.to_str().unwrap(),
-        "--platform",
-        "husky-gazebo",
-        "--out",
-        fitted.to_str().unwrap(),
-        "--json",
-    ]);
-    assert_eq!(code, 0, "{err}");
-    let j: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let (fitted, j) = fit_husky_drive(&dir, "husky-gazebo", "husky-sim.toml");
     let beta = j["beta_m"].as_f64().unwrap();
     // At mu = 3 the simulated Husky skids against more resistance than the
     // uniform-friction 1.03 m: its effective track comes out wider.
@@ -1058,6 +1044,32 @@ fn assess_takes_the_baselines_as_modes_with_their_published_defaults() {
     assert!(err.contains("no --config or --period-s"), "{err}");
 }
 
+/// Records the Husky calibration drive into `dir` and fits it on `platform`
+/// with `calibrate --out dir/out_name --json`: the written file's path and
+/// the fit's JSON.
+fn fit_husky_drive(
+    dir: &std::path::Path,
+    platform: &str,
+    out_name: &str,
+) -> (std::path::PathBuf, serde_json::Value) {
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
+    std::fs::create_dir_all(dir).unwrap();
+    let bag = dir.join("drive.mcap");
+    let fitted = dir.join(out_name);
+    record_drive(&format!("{root}/scenarios/calibration-drive.toml"), &bag);
+    let (code, out, err) = rollguard(&[
+        "calibrate",
+        bag.to_str().unwrap(),
+        "--platform",
+        platform,
+        "--out",
+        fitted.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    (fitted, serde_json::from_str(&out).unwrap())
+}
+
 /// Records trial 0 of a calibration-drive scenario, unmonitored, into `bag`.
 fn record_drive(scenario: &str, bag: &std::path::Path) {
     let (code, _, err) = rollguard(&[
@@ -1203,23 +1215,8 @@ fn the_shipped_sim_calibrations_are_the_fits_of_their_drives_field() {
 /// bounds. The written file now carries the fit and loads.
 #[test]
 fn a_payload_platforms_fit_lands_in_the_file_calibrate_writes() {
-    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
     let dir = std::env::temp_dir().join(format!("rollguard-payload-cal-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let bag = dir.join("drive.mcap");
-    let fitted = dir.join("mast-fitted.toml");
-    record_drive(&format!("{root}/scenarios/calibration-drive.toml"), &bag);
-    let (code, out, err) = rollguard(&[
-        "calibrate",
-        bag.to_str().unwrap(),
-        "--platform",
-        "husky-mast",
-        "--out",
-        fitted.to_str().unwrap(),
-        "--json",
-    ]);
-    assert_eq!(code, 0, "{err}");
-    let j: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let (fitted, j) = fit_husky_drive(&dir, "husky-mast", "mast-fitted.toml");
     assert_file_is_fit(fitted.to_str().unwrap(), &j);
     let text = std::fs::read_to_string(&fitted).unwrap();
     assert!(!text.lines().any(|l| l.starts_with("base =")), "{text}");
