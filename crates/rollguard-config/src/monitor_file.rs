@@ -84,8 +84,8 @@ impl RawMonitor {
     /// The one validating conversion.
     pub fn into_settings(self, source_name: &str) -> Result<Settings, ConfigError> {
         let mode = match self.mode {
-            Some(RawMode::Brake) | None => Mode::Brake,
-            Some(RawMode::Limit) => Mode::Limit,
+            Some(RawMode::Brake) => Mode::Brake,
+            Some(RawMode::Limit) | None => Mode::Limit,
             Some(RawMode::Paper) => Mode::Paper,
         };
         let base = if mode == Mode::Paper {

@@ -12,9 +12,8 @@
 //! drive the same function.
 //!
 //! ```
-//! use rollguard_core::{presets, Action, Attitude, Class, MeasuredState, Monitor, Settings, Twist};
+//! use rollguard_core::{presets, Action, Attitude, Class, MeasuredState, Mode, Monitor, Settings, Twist};
 //!
-//! let mut monitor = Monitor::new(presets::jackal(), Settings::default()).unwrap();
 //! // A Jackal on a 40° slope with the downhill side on its right, driving at
 //! // 1 m/s and turning left (loading the downhill side) at 2.5 rad/s, is asked
 //! // to tighten the turn to 3.6 rad/s:
@@ -23,14 +22,25 @@
 //!     attitude: Attitude::new(40f64.to_radians(), 90f64.to_radians()),
 //!     stamp_s: 10.0,
 //! };
+//! let command = Twist::new(1.0, 3.6);
+//!
+//! // Brake mode: a controlled stop, no turn, the speed ramped down at a rate
+//! // its pitch-over index can take (the Jackal's controller would brake a
+//! // (0, 0) command at 20 m/s²).
+//! let brake = Settings { mode: Mode::Brake, ..Settings::default() };
+//! let mut monitor = Monitor::new(presets::jackal(), brake).unwrap();
 //! let stop = monitor.controlled_stop(10.0, &state);
-//! let d = monitor.step(10.0, &state, Twist::new(1.0, 3.6));
+//! let d = monitor.step(10.0, &state, command);
 //! assert_eq!((d.class, d.action), (Class::Critical, Action::Brake));
-//! // The brake is a controlled stop: no turn, and the speed ramped down at
-//! // a rate its pitch-over index can take (the Jackal's controller would
-//! // brake a (0, 0) command at 20 m/s²).
 //! assert_eq!(d.output, stop);
 //! assert!(d.output.w_radps == 0.0 && d.output.v_mps < 1.0);
+//!
+//! // Limit mode, the default: the largest fraction of the way from that stop
+//! // to the command whose whole prediction stays within the limit.
+//! let mut monitor = Monitor::new(presets::jackal(), Settings::default()).unwrap();
+//! let d = monitor.step(10.0, &state, command);
+//! assert_eq!((d.class, d.action), (Class::Critical, Action::Limit));
+//! assert!(d.output.v_mps > stop.v_mps && d.output.w_radps > 0.0 && d.output.w_radps < 3.6);
 //! println!("peak {:.2} > limit: {}", d.peak_index, d.reason);
 //! ```
 //!

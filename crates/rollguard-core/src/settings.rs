@@ -10,11 +10,14 @@ use crate::rollover::IndexForm;
 pub enum Mode {
     /// The controlled stop while the proposed command is not safe (the
     /// paper's intervention, non-locking, with the sound check; no turn,
-    /// speed ramped at the end-safe rate). Default.
-    #[default]
+    /// speed ramped at the end-safe rate).
     Brake,
     /// The largest λ ∈ [0, 1] for which stop + λ·(command − stop) passes
-    /// (the paper's future work). λ = 0 is the controlled stop.
+    /// (the paper's future work). λ = 0 is the controlled stop. Default:
+    /// as safe as brake in every campaign (0 rollovers in both) and keeps
+    /// more of the unmonitored distance in every one (README, "Modes,
+    /// actions and reasons").
+    #[default]
     Limit,
     /// The published check, literally (Eq. 7–11, 1 s period). Unsound
     /// (DESIGN.md §2.5): kept so campaigns can show what it does.
@@ -84,7 +87,7 @@ pub struct Settings {
 impl Default for Settings {
     fn default() -> Self {
         Self {
-            mode: Mode::Brake,
+            mode: Mode::Limit,
             period_s: 0.02,
             latency_s: 0.05,
             rho_max: 0.8,

@@ -1216,11 +1216,20 @@ mod tests {
         assert!(t.decision.reason.to_string().contains("imu.yaw_rate_radps"));
         // A plausible one: the check runs again, from the gyro's rate too
         // (flat ground, 0.5 m/s: a 1 rad/s gyro reading stays safe).
-        feed(&mut s, 500 * MS, (0.5, 0.0), (0.5, 0.0), level_quat());
-        assert!(s.on_angular_velocity(500 * MS, &imu(1.0, 0.0)).is_ok());
-        let t = s.tick(Now::same(510 * MS));
-        assert_eq!(t.decision.action, Action::Pass, "{}", t.reason_text());
-        assert!(t.decision.index_now > 0.01, "{}", t.decision.index_now);
+        // (Limit mode, the default, lets the kept fraction rise again at
+        // limit_release_per_s after the fail-safe's hold: full by 1 s.)
+        for t_ms in [500, 1000] {
+            feed(&mut s, t_ms * MS, (0.5, 0.0), (0.5, 0.0), level_quat());
+            assert!(s.on_angular_velocity(t_ms * MS, &imu(1.0, 0.0)).is_ok());
+            let t = s.tick(Now::same((t_ms + 10) * MS));
+            let want = if t_ms == 500 {
+                Action::Limit
+            } else {
+                Action::Pass
+            };
+            assert_eq!(t.decision.action, want, "{}", t.reason_text());
+            assert!(t.decision.index_now > 0.01, "{}", t.decision.index_now);
+        }
     }
 
     #[test]
@@ -1250,11 +1259,20 @@ mod tests {
         );
         // The next plausible sample: back to normal, nothing left in the
         // filter (the hold of the fail-safe aside).
-        feed(&mut s, 500 * MS, (0.5, 0.0), (0.5, 0.0), level_quat());
-        assert!(s.on_specific_force(500 * MS, &imu(0.0)).is_ok());
-        let t = s.tick(Now::same(510 * MS));
-        assert_eq!(t.decision.action, Action::Pass, "{}", t.reason_text());
-        assert!(t.decision.index_now < 0.01);
+        // (Limit mode, the default, lets the kept fraction rise again at
+        // limit_release_per_s after the fail-safe's hold: full by 1 s.)
+        for t_ms in [500, 1000] {
+            feed(&mut s, t_ms * MS, (0.5, 0.0), (0.5, 0.0), level_quat());
+            assert!(s.on_specific_force(t_ms * MS, &imu(0.0)).is_ok());
+            let t = s.tick(Now::same((t_ms + 10) * MS));
+            let want = if t_ms == 500 {
+                Action::Limit
+            } else {
+                Action::Pass
+            };
+            assert_eq!(t.decision.action, want, "{}", t.reason_text());
+            assert!(t.decision.index_now < 0.01);
+        }
     }
 
     #[test]
@@ -1378,16 +1396,16 @@ mod tests {
     #[test]
     fn new_settings_wait_until_the_source_is_idle_and_the_robot_stopped() {
         let mut s = sup(FailurePolicy::PublishZero);
-        let mut limit = *s.settings();
-        limit.mode = rollguard_core::Mode::Limit;
-        limit.rho_max = 0.7;
-        assert!(s.request_settings(limit).is_ok());
-        let mut bad = limit;
+        let mut brake = *s.settings();
+        brake.mode = rollguard_core::Mode::Brake;
+        brake.rho_max = 0.7;
+        assert!(s.request_settings(brake).is_ok());
+        let mut bad = brake;
         bad.rho_max = 1.5;
         assert!(s.request_settings(bad).is_err());
         assert_eq!(
             s.pending_settings(),
-            Some(&limit),
+            Some(&brake),
             "a refused request changes nothing"
         );
         // Driving: not applied.
@@ -1396,7 +1414,7 @@ mod tests {
             feed(&mut s, t, (0.5, 0.0), (0.5, 0.0), level_quat());
             s.tick(Now::same(t));
         }
-        assert_eq!(s.settings().mode, rollguard_core::Mode::Brake);
+        assert_eq!(s.settings().mode, rollguard_core::Mode::Limit);
         // The source falls silent; once the stop is out, applied.
         for k in 10..60 {
             let t = k * 20 * MS;
@@ -1405,7 +1423,7 @@ mod tests {
             s.on_imu(t, Some(t), &level_quat()).unwrap();
             s.tick(Now::same(t));
         }
-        assert_eq!(*s.settings(), limit);
+        assert_eq!(*s.settings(), brake);
         assert_eq!(s.pending_settings(), None);
     }
 

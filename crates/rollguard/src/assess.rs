@@ -29,7 +29,7 @@ OPTIONS:
     --cmd-v V2         proposed speed, m/s (default: --v)
     --cmd-w W2         proposed turn rate, rad/s (default: --w)
     --platform P       built-in name (husky, jackal) or a platform file path [default: husky]
-    --mode M           brake | limit | paper [default: brake, or the --config file's];
+    --mode M           brake | limit | paper [default: limit, or the --config file's];
                        or a baseline policy: lateral-accel | tilt-stop | fasm (one decision
                        with its published defaults, as the campaigns run them)
     --period-s P       decision period, s [default: 0.02; paper 1.0]

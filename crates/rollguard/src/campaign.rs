@@ -211,7 +211,7 @@ USAGE:
 OPTIONS:
     --scenario FILE   scenario file [default: scenarios/paper-40deg.toml, built in]
     --trial K         which trial (0-based, as in runs.csv)
-    --monitor MODE    off | paper | brake | limit [default: brake]
+    --monitor MODE    off | paper | brake | limit [default: limit, the monitor's default]
     --log FILE        record the trial as a ROS 2 MCAP bag (/cmd_vel_in, /cmd_vel_out,
                       /odom, /imu, /tf, /rollguard/state)
     --json            one-line JSON instead of pretty JSON
@@ -643,7 +643,8 @@ fn write_outputs(
     let title = format!("trial {pick}");
     let monitored = traces
         .iter()
-        .find(|(m, _)| *m == MonitorChoice::Brake)
+        .find(|(m, _)| *m == MonitorChoice::Limit)
+        .or_else(|| traces.iter().find(|(m, _)| *m == MonitorChoice::Brake))
         .or_else(|| traces.iter().find(|(m, _)| *m != MonitorChoice::Off))
         .or(traces.first());
     let unmonitored = traces
@@ -784,7 +785,7 @@ fn write_outputs(
 pub fn run_sim(argv: Vec<OsString>) -> Result<()> {
     let mut p = lexopt::Parser::from_args(argv);
     let (mut scenario_path, mut trial, mut mode, mut as_json) =
-        (None, None, MonitorChoice::Brake, false);
+        (None, None, MonitorChoice::Limit, false);
     let mut log: Option<PathBuf> = None;
     while let Some(opt) = args::next(&mut p)? {
         let name = args::long_name(&opt)?;

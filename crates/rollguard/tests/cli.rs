@@ -58,7 +58,9 @@ fn json_has_the_documented_keys() {
 
 #[test]
 fn risky_turn_is_braked_limited_or_passed_by_mode() {
-    let b = assess_json(RISKY_JACKAL);
+    let mut args = RISKY_JACKAL.to_vec();
+    args.extend_from_slice(&["--mode", "brake"]);
+    let b = assess_json(&args);
     assert_eq!(
         (b["class"].as_str(), b["action"].as_str()),
         (Some("critical"), Some("brake"))
@@ -69,12 +71,18 @@ fn risky_turn_is_braked_limited_or_passed_by_mode() {
     assert_eq!(b["output"]["w"], 0.0);
     let v = b["output"]["v"].as_f64().unwrap();
     assert!((v - (1.0 - 0.02 * 5.5748)).abs() < 1e-5, "{b}");
-    let mut args = RISKY_JACKAL.to_vec();
-    args.extend_from_slice(&["--mode", "limit"]);
-    let l = assess_json(&args);
+    // Limit mode, the default: the largest safe fraction of the way from
+    // that stop to the command (the turn kept in part, the speed above the
+    // stop's).
+    let l = assess_json(RISKY_JACKAL);
+    assert_eq!(l["mode"], "limit");
     assert_eq!(l["action"], "limit");
-    let v = l["output"]["v"].as_f64().unwrap();
-    assert!(v > 0.0 && v < 1.0, "{l}");
+    let (v, w) = (
+        l["output"]["v"].as_f64().unwrap(),
+        l["output"]["w"].as_f64().unwrap(),
+    );
+    let stop_v = b["output"]["v"].as_f64().unwrap();
+    assert!(v > stop_v && v < 1.0 && w > 0.0 && w < 3.6, "{l}");
     let mut args = RISKY_JACKAL.to_vec();
     args.extend_from_slice(&["--mode", "paper"]);
     let p = assess_json(&args);
@@ -90,7 +98,10 @@ fn human_output_names_class_action_and_reason() {
     let (code, out, _) = rollguard(&args);
     assert_eq!(code, 0);
     assert!(
-        out.contains("critical") && out.contains("brake") && out.contains("reason"),
+        out.contains("critical")
+            && out.contains("mode limit")
+            && out.contains("action    limit")
+            && out.contains("reason"),
         "{out}"
     );
 }
