@@ -5,6 +5,7 @@
 #![warn(missing_docs)]
 
 pub mod autonomy;
+pub mod breakdown;
 pub mod campaign;
 pub mod controller;
 pub mod record;

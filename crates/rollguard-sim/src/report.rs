@@ -128,6 +128,31 @@ pub fn summary_json(
         })
         .collect();
     let table = |f: &dyn Fn(usize) -> Option<String>| json!(rollovers_by(scenario, result, f));
+    let groups = |f: &dyn Fn(usize) -> Option<String>| {
+        let g: serde_json::Map<String, Value> = crate::breakdown::figures_by(result, f)
+            .into_iter()
+            .map(|(k, per_mode)| {
+                let per_mode: serde_json::Map<String, Value> = per_mode
+                    .into_iter()
+                    .map(|(m, g)| {
+                        (
+                            m.to_string(),
+                            json!({
+                                "runs": g.runs,
+                                "rollovers": g.rollovers,
+                                "rollover_rate_upper_95": num(g.rollover_rate_upper_95),
+                                "intervention_fraction": num(g.intervention_fraction),
+                                "distance_kept": opt(g.distance_kept),
+                                "waypoints_kept": opt(g.waypoints_kept),
+                            }),
+                        )
+                    })
+                    .collect();
+                (k, Value::Object(per_mode))
+            })
+            .collect();
+        Value::Object(g)
+    };
     let sim_s: f64 = summaries.iter().map(|m| m.sim_time_s).sum();
     let cpu_s: f64 = summaries.iter().map(|m| m.cpu_s).sum();
     json!({
@@ -139,6 +164,9 @@ pub fn summary_json(
         "rollovers_by_speed": if constant { table(&by_v(scenario)) } else { Value::Null },
         "rollovers_by_slope_deg": table(&by_slope(scenario)),
         "rollovers_by_platform": table(&by_platform(scenario)),
+        "by_platform": groups(&by_platform(scenario)),
+        "by_slope_deg": groups(&by_slope(scenario)),
+        "by_told_grip": groups(&crate::breakdown::by_told_grip(scenario)),
         "timing": {
             "wall_s": num(result.wall_s),
             "jobs": result.jobs,

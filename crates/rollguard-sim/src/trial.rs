@@ -212,7 +212,7 @@ pub struct TracePoint {
 }
 
 /// What a trial came to.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct TrialResult {
     /// The vehicle rolled over.
     pub rolled: bool,

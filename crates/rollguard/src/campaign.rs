@@ -771,6 +771,48 @@ fn write_outputs(
             );
         }
     }
+    // Where the price is paid: per platform, and by whether the told grip
+    // guarantees a stop on the trial's slope (the sound modes brake where it
+    // does not, by design).
+    let monitored: Vec<&str> = modes
+        .iter()
+        .filter(|m| **m != MonitorChoice::Off)
+        .map(|m| m.as_str())
+        .collect();
+    let has_off = modes.contains(&MonitorChoice::Off);
+    for (title, key) in [("platform", "by_platform"), ("told grip", "by_told_grip")] {
+        let Some(obj) = summary[key].as_object().filter(|o| has_off && o.len() > 1) else {
+            continue;
+        };
+        println!("\n  distance kept where off survived, rolled / runs, per {title}");
+        let kw = obj
+            .keys()
+            .map(|k| k.len())
+            .max()
+            .unwrap_or(10)
+            .max(title.len());
+        print!("  {title:>kw$}");
+        for m in &monitored {
+            print!(" {m:>18}");
+        }
+        println!();
+        for (k, v) in obj {
+            print!("  {k:>kw$}");
+            for m in &monitored {
+                let g = &v[*m];
+                let kept = g["distance_kept"]
+                    .as_f64()
+                    .map_or("—".to_string(), |x| format!("{:.0}%", 100.0 * x));
+                let cell = format!(
+                    "{kept} ({}/{})",
+                    g["rollovers"].as_u64().unwrap_or(0),
+                    g["runs"].as_u64().unwrap_or(0)
+                );
+                print!(" {cell:>18}");
+            }
+            println!();
+        }
+    }
     let t = &summary["timing"];
     println!(
         "\n  real-time factor {:.1}× per core, {:.1}× wall; outputs in {}",
