@@ -28,6 +28,7 @@ fn jackal_on_grip(mu: f64) -> Monitor {
     Monitor::new(
         presets::jackal(),
         Settings {
+            mode: Mode::Brake,
             terrain_friction: mu,
             ..Settings::default()
         },
@@ -417,6 +418,7 @@ fn husky_observer(tau_s: f64) -> Monitor {
     Monitor::new(
         presets::husky(),
         Settings {
+            mode: Mode::Brake,
             load_observer_tau_s: tau_s,
             ..Settings::default()
         },
@@ -880,30 +882,41 @@ fn a_spin_and_a_pitch_toward_one_axle_are_checked_together() {
 fn a_release_hold_never_outputs_a_speed_up_the_check_fails() {
     let p = presets::jackal();
     let (v_max, w_max) = (p.limits.v_max_mps, p.limits.w_max_radps);
-    let mut m = Monitor::new(p, Settings::default()).unwrap();
-    let s = |t: f64| MeasuredState {
-        twist: Twist::new(0.016082081409805236 * v_max, -0.43661678952701916 * w_max),
-        attitude: Attitude::new(
-            44.62238812235589f64.to_radians(),
-            51.195790157349784f64.to_radians(),
-        ),
-        stamp_s: t,
-    };
-    let cmds = [
-        (0.0, 0.0),
-        (0.7570807077513764, -0.9258825666929011),
-        (0.7948622028522987, 0.0),
-    ];
-    for (k, (cv, cw)) in cmds.into_iter().enumerate() {
-        let t = 0.02 * k as f64;
-        let recoverable = m.is_recoverable(t, &s(t));
-        let d = m.step(t, &s(t), Twist::new(cv * v_max, cw * w_max));
-        let a = m.assess_command(&s(t), d.output);
-        assert!(recoverable, "tick {k}");
-        assert!(
-            a.ok,
-            "tick {k}: output {:?} ({:?}) peaks at {}",
-            d.output, d.reason, a.peak_index
-        );
+    // Found in brake mode (the default then); limit mode, the default
+    // since, is held to the same.
+    for mode in [Mode::Brake, Mode::Limit] {
+        let mut m = Monitor::new(
+            p,
+            Settings {
+                mode,
+                ..Settings::default()
+            },
+        )
+        .unwrap();
+        let s = |t: f64| MeasuredState {
+            twist: Twist::new(0.016082081409805236 * v_max, -0.43661678952701916 * w_max),
+            attitude: Attitude::new(
+                44.62238812235589f64.to_radians(),
+                51.195790157349784f64.to_radians(),
+            ),
+            stamp_s: t,
+        };
+        let cmds = [
+            (0.0, 0.0),
+            (0.7570807077513764, -0.9258825666929011),
+            (0.7948622028522987, 0.0),
+        ];
+        for (k, (cv, cw)) in cmds.into_iter().enumerate() {
+            let t = 0.02 * k as f64;
+            let recoverable = m.is_recoverable(t, &s(t));
+            let d = m.step(t, &s(t), Twist::new(cv * v_max, cw * w_max));
+            let a = m.assess_command(&s(t), d.output);
+            assert!(recoverable, "{mode:?} tick {k}");
+            assert!(
+                a.ok,
+                "{mode:?} tick {k}: output {:?} ({:?}) peaks at {}",
+                d.output, d.reason, a.peak_index
+            );
+        }
     }
 }
