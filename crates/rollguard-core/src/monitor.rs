@@ -1076,9 +1076,9 @@ impl<M: MotionModel> Monitor<M> {
                 }
             }
             Mode::Limit => {
-                // After a full stop, hold it for the release time before λ
-                // may rise again (as brake mode does), so a stop forced by
-                // an unsafe state is not resumed into the same manoeuvre.
+                // After a full stop, hold it for `limit_stop_hold_s` (0 by
+                // default) before λ may rise again; the rise itself is
+                // capped at `limit_release_per_s` below, each step checked.
                 if scale <= 0.0 {
                     self.memory.last_stop_s = Some(now_s);
                 } else if reason == Reason::RiskLowering {
@@ -1087,7 +1087,7 @@ impl<M: MotionModel> Monitor<M> {
                 } else if self
                     .memory
                     .last_stop_s
-                    .is_some_and(|t| now_s - t < self.settings.release_hold_s)
+                    .is_some_and(|t| now_s - t < self.settings.limit_stop_hold_s)
                 {
                     scale = 0.0;
                     reason = Reason::ReleaseHold;

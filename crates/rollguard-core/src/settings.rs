@@ -59,9 +59,15 @@ pub struct Settings {
     /// downhill braking deceleration at μ·g·cos α − g·sin α. Default 1.0.
     pub terrain_friction: f64,
     /// Brake mode: an intervention is held until the proposed command has
-    /// passed for this long, s; limit mode holds a full stop (λ = 0) this
-    /// long before λ may rise. Default 0.3.
+    /// passed for this long, s. Default 0.3 (so interventions do not flap
+    /// between the stop and the command).
     pub release_hold_s: f64,
+    /// Limit mode: a full stop (λ = 0) is held this long before λ may rise
+    /// again (at `limit_release_per_s`), s. Default 0: the rate limit alone
+    /// keeps the release gradual, and a 0.3 s hold cost 3–7 points of the
+    /// unmonitored distance on paper-40deg and the field campaign with no
+    /// rollover in either setting (README, "Trade-off curves").
+    pub limit_stop_hold_s: f64,
     /// Limit mode: the kept fraction λ may rise by at most this per second,
     /// 1/s. Default 2.0 (full release in 0.5 s).
     pub limit_release_per_s: f64,
@@ -96,6 +102,7 @@ impl Default for Settings {
             prediction_step_s: 0.01,
             terrain_friction: 1.0,
             release_hold_s: 0.3,
+            limit_stop_hold_s: 0.0,
             limit_release_per_s: 2.0,
             max_state_age_s: 0.25,
             limit_search_steps: 10,
@@ -175,6 +182,13 @@ impl Settings {
         range(
             "monitor.release_hold_s",
             self.release_hold_s,
+            0.0,
+            10.0,
+            "in [0, 10] s",
+        )?;
+        range(
+            "monitor.limit_stop_hold_s",
+            self.limit_stop_hold_s,
             0.0,
             10.0,
             "in [0, 10] s",

@@ -484,12 +484,23 @@ fn a_non_finite_specific_force_fails_safe_until_a_finite_one_arrives() {
 }
 
 #[test]
-fn limit_mode_holds_a_full_stop_for_the_release_time_before_releasing() {
-    // Regression (random-slopes trial 186): a full stop forced by an unsafe
-    // state was resumed at once, λ rising 2/s, into the same spin that had
-    // bounced a Jackal to the edge; it pitched over. Now the stop is held
-    // 0.3 s, as in brake mode, then released at the limit rate.
-    let mut m = jackal(Mode::Limit);
+fn limit_mode_holds_a_full_stop_for_the_configured_time_before_releasing() {
+    // Regression (random-slopes trial 186, before the tilt-rate load and
+    // the yaw-energy margin): a full stop forced by an unsafe state was
+    // resumed at once, λ rising 2/s, into the same spin that had bounced a
+    // Jackal to the edge; it pitched over. A hold (`limit_stop_hold_s`)
+    // fixed it then; with the check as it is now that trial peaks at 2.3°
+    // without one, and no campaign rolls (README, "Trade-off curves"), so
+    // the default is 0. Set, it still holds the stop that long.
+    let mut m = Monitor::new(
+        presets::jackal(),
+        Settings {
+            mode: Mode::Limit,
+            limit_stop_hold_s: 0.3,
+            ..Settings::default()
+        },
+    )
+    .unwrap();
     let unsafe_state = state(46.0, 0.0, 0.0, 0.0, 0.0);
     let d = m.step(0.0, &unsafe_state, Twist::new(0.1, 0.0));
     assert_eq!((d.class, d.action), (Class::Unsafe, Action::Brake));
@@ -504,6 +515,19 @@ fn limit_mode_holds_a_full_stop_for_the_release_time_before_releasing() {
     let d = m.step(0.31, &later, Twist::new(0.1, 0.0));
     assert_eq!((d.action, d.reason), (Action::Limit, Reason::ReleaseHold));
     assert!((d.limit_scale - 0.42).abs() < 1e-9, "{}", d.limit_scale);
+}
+
+#[test]
+fn limit_mode_releases_a_full_stop_at_the_rate_limit_by_default() {
+    // The default hold is 0: from the forced stop λ rises at
+    // limit_release_per_s (2/s) at once, so 0.1 s later it is 0.2.
+    let mut m = jackal(Mode::Limit);
+    assert_eq!(m.settings().limit_stop_hold_s, 0.0);
+    let d = m.step(0.0, &state(46.0, 0.0, 0.0, 0.0, 0.0), Twist::new(0.1, 0.0));
+    assert_eq!((d.class, d.action), (Class::Unsafe, Action::Brake));
+    let d = m.step(0.1, &state(0.0, 0.0, 0.0, 0.0, 0.1), Twist::new(0.1, 0.0));
+    assert_eq!((d.action, d.reason), (Action::Limit, Reason::ReleaseHold));
+    assert!((d.limit_scale - 0.2).abs() < 1e-9, "{}", d.limit_scale);
 }
 
 /// The shipped jackal-top-box (platforms/jackal-top-box.toml): the stock

@@ -220,11 +220,16 @@ fn random_episodes(corpus: &mut Corpus) {
         } else {
             ModelKind::RateLimited
         };
+        let terrain_friction = rng.range(0.6, 1.3);
+        let hold_s = if rng.chance(0.5) { 0.0 } else { 0.3 };
         let settings = Settings {
             mode,
             model,
-            terrain_friction: rng.range(0.6, 1.3),
-            release_hold_s: if rng.chance(0.5) { 0.0 } else { 0.3 },
+            terrain_friction,
+            release_hold_s: hold_s,
+            // Limit mode's hold was release_hold_s until it had a key of
+            // its own: the same value keeps the corpus's decisions.
+            limit_stop_hold_s: hold_s,
             ..Settings::default()
         };
         let mut m = Monitor::new(platform, settings).expect("corpus settings are valid");

@@ -91,6 +91,7 @@ fn settings_json(s: &Settings) -> Value {
         "prediction_step_s": s.prediction_step_s,
         "terrain_friction": s.terrain_friction,
         "release_hold_s": s.release_hold_s,
+        "limit_stop_hold_s": s.limit_stop_hold_s,
         "limit_release_per_s": s.limit_release_per_s,
         "max_state_age_s": s.max_state_age_s,
         "load_observer_tau_s": s.load_observer_tau_s,
