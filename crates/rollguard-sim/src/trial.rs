@@ -438,13 +438,22 @@ pub fn run_trial(spec: &TrialSpec) -> Result<TrialResult, TrialError> {
         t0_s: 0.0,
     };
 
-    // Settle on the slope with the wheels held.
+    // Settle on the slope with the wheels held. The sensors run meanwhile,
+    // at the tick rate, as a real robot's publish before its program
+    // starts: the first tick has a reading as old as the sensor latency
+    // (before, it had none, and every monitored trial began with a
+    // fail-safe stop and its release: an onset no robot would show).
     let settle_steps = (spec.settle_s / dt).round() as u64;
-    for _ in 0..settle_steps {
+    for i in 0..settle_steps {
         plant.drive.step(Twist::ZERO);
         plant.world.set_wheel_targets(0.0, 0.0);
         plant.world.step();
         plant.physics_steps += 1;
+        // Ticks before t0 only: the first tick samples t0 itself.
+        let left = settle_steps - 1 - i;
+        if left > 0 && left % steps_per_tick == 0 {
+            plant.sensors.sample(&plant.world, &plant.drive);
+        }
     }
     let t0 = plant.world.time_s();
     plant.t0_s = t0;
