@@ -778,8 +778,10 @@ impl<M: MotionModel> Monitor<M> {
 
     /// The stop to output and its tube, with the drive-under-CG speed-up
     /// `recovery` where it applies: the speed-up is the answer only where
-    /// the check vouches for it, or where the plain stop fails too (there it
-    /// is the manoeuvre that kept paper-40deg trial 75 upright). Where it
+    /// the check vouches for it, or where the plain stop fails too but
+    /// friction could stop it (there it is the manoeuvre that kept
+    /// paper-40deg trial 75 upright; where friction could not, nothing
+    /// would take the added speed off again). Where it
     /// fails and the plain stop passes, the plain stop is returned (and no
     /// recovery): the state is recoverable and every output from a
     /// recoverable state must pass. Every path that outputs a stop takes it
@@ -801,7 +803,12 @@ impl<M: MotionModel> Monitor<M> {
             return (up, b, recovery);
         }
         let p = self.command_tube(scene, start, plain);
-        if p.ok(rho_max) {
+        // Where friction cannot guarantee the plain stop either (the slope
+        // is steeper than the told grip holds), the speed-up would add
+        // speed that nothing can take off again: the plain stop. (It sent
+        // a stock Jackal at rest on 41.9° to 0.45 m/s downhill, then the
+        // next tick's stop pitched it over: random-slopes trial 179.)
+        if p.ok(rho_max) || !p.stoppable {
             (plain, p, None)
         } else {
             (up, b, recovery)

@@ -944,3 +944,45 @@ fn a_release_hold_never_outputs_a_speed_up_the_check_fails() {
         }
     }
 }
+
+/// Regression (random-slopes trial 179, once the simulated sensors gave the
+/// first tick a reading): a stock Jackal at rest on 41.9°, nose 28.8° off
+/// the fall line (front index 0.76 standing), the odometry reading 1 mm/s
+/// forward, asked for (1.68 m/s, −3.37 rad/s), on ground told to grip 0.8
+/// (tan 41.9° = 0.90: no stop is guaranteed). Braking would load its front
+/// past the ramp's target, so the "stop" was the drive-under-CG speed-up:
+/// 0.22 m/s downhill in one tick, then 0.45, then (the measured speed
+/// lagging) the plain stop, which the Jackal's 20 m/s² brake turned into a
+/// pitch-over; standing still it had stayed upright for 30 s. Where
+/// friction cannot guarantee a stop the output is the plain stop.
+#[test]
+fn no_speed_up_where_friction_cannot_guarantee_a_stop() {
+    for mode in [Mode::Brake, Mode::Limit] {
+        let mut m = Monitor::new(
+            presets::jackal(),
+            Settings {
+                mode,
+                terrain_friction: 0.8,
+                ..Settings::default()
+            },
+        )
+        .unwrap();
+        let s = state(41.914, -28.8, 0.001, 0.02, 0.0);
+        let d = m.step(0.0, &s, Twist::new(1.68, -3.37));
+        assert_eq!(d.class, Class::Unsafe, "{mode:?}: {d:?}");
+        assert_eq!(d.reason, Reason::CannotStopOnSlope, "{mode:?}: {d:?}");
+        assert!(
+            d.output.v_mps <= 0.001 && d.output.w_radps == 0.0,
+            "{mode:?}: {d:?}"
+        );
+    }
+    // Where the told grip can stop it (1.0 > 0.90) the speed-up stays the
+    // answer the check chose.
+    let mut m = Monitor::new(presets::jackal(), Settings::default()).unwrap();
+    let d = m.step(
+        0.0,
+        &state(41.914, -28.8, 0.001, 0.02, 0.0),
+        Twist::new(1.68, -3.37),
+    );
+    assert_eq!(d.reason, Reason::DriveUnderCg, "{d:?}");
+}
