@@ -976,8 +976,12 @@ fn no_speed_up_where_friction_cannot_guarantee_a_stop() {
             "{mode:?}: {d:?}"
         );
     }
-    // Where the told grip can stop it (1.0 > 0.90) the speed-up stays the
-    // answer the check chose.
+    // Where the told grip can stop it (1.0 > 0.90) the speed-up is still
+    // chosen from this near-standstill (both tubes fail: the heading may
+    // swing to the fall line, front index 0.87). Open question: holding
+    // still keeps the front at 0.76 < 0.8, so the README's premise for the
+    // speed-up ("even holding speed loads the leading end past the limit")
+    // does not hold here; the code tests the ramp's 0.9 rho_max target.
     let mut m = Monitor::new(presets::jackal(), Settings::default()).unwrap();
     let d = m.step(
         0.0,
