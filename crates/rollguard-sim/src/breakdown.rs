@@ -7,7 +7,7 @@ use std::collections::BTreeMap;
 
 use crate::campaign::{upper_bound_95, CampaignResult};
 use crate::scenario::Scenario;
-use crate::trial::{MonitorChoice, TrialResult};
+use crate::trial::MonitorChoice;
 
 /// One mode's figures over one group of trials.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -47,12 +47,7 @@ pub fn figures_by(
     result: &CampaignResult,
     key: impl Fn(usize) -> Option<String>,
 ) -> BTreeMap<String, BTreeMap<&'static str, GroupFigures>> {
-    let off: std::collections::HashMap<usize, &TrialResult> = result
-        .runs
-        .iter()
-        .filter(|r| r.mode == MonitorChoice::Off)
-        .map(|r| (r.trial, &r.result))
-        .collect();
+    let off = result.off_results();
     let mut sums: BTreeMap<String, BTreeMap<&'static str, (MonitorChoice, Sums)>> = BTreeMap::new();
     for r in &result.runs {
         let Some(k) = key(r.trial) else { continue };
@@ -125,6 +120,7 @@ pub fn by_told_grip(s: &Scenario) -> impl Fn(usize) -> Option<String> + '_ {
 mod tests {
     use super::*;
     use crate::campaign::Run;
+    use crate::trial::TrialResult;
 
     fn run(trial: usize, mode: MonitorChoice, rolled: bool, distance_m: f64) -> Run {
         let result = TrialResult {

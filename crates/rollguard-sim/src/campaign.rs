@@ -32,6 +32,18 @@ pub struct CampaignResult {
     pub jobs: usize,
 }
 
+impl CampaignResult {
+    /// The unmonitored run of each trial that has one, by trial index: what
+    /// progress kept is measured against.
+    pub fn off_results(&self) -> std::collections::HashMap<usize, &TrialResult> {
+        self.runs
+            .iter()
+            .filter(|r| r.mode == MonitorChoice::Off)
+            .map(|r| (r.trial, &r.result))
+            .collect()
+    }
+}
+
 /// The spec of `trial` in `mode` under `scenario`.
 pub fn spec_for(
     scenario: &Scenario,
@@ -251,12 +263,7 @@ pub fn progress_kept(run: &TrialResult, off: &TrialResult) -> ProgressKept {
 
 /// Sums a campaign per mode.
 pub fn summarize(result: &CampaignResult, modes: &[MonitorChoice]) -> Vec<ModeSummary> {
-    let off: std::collections::HashMap<usize, &TrialResult> = result
-        .runs
-        .iter()
-        .filter(|r| r.mode == MonitorChoice::Off)
-        .map(|r| (r.trial, &r.result))
-        .collect();
+    let off = result.off_results();
     modes
         .iter()
         .map(|&mode| {

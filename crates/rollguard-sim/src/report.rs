@@ -36,20 +36,17 @@ pub fn rollovers_by(
     result: &CampaignResult,
     key: impl Fn(usize) -> Option<String>,
 ) -> BTreeMap<String, BTreeMap<&'static str, usize>> {
-    let mut out: BTreeMap<String, BTreeMap<&'static str, usize>> = BTreeMap::new();
-    for r in &result.runs {
-        let Some(k) = key(r.trial) else { continue };
-        let e = out
-            .entry(k)
-            .or_default()
-            .entry(r.mode.as_str())
-            .or_insert(0);
-        if r.result.rolled {
-            *e += 1;
-        }
-    }
     let _ = scenario;
-    out
+    crate::breakdown::figures_by(result, key)
+        .into_iter()
+        .map(|(k, per_mode)| {
+            let rolled = per_mode
+                .into_iter()
+                .map(|(m, g)| (m, g.rollovers))
+                .collect();
+            (k, rolled)
+        })
+        .collect()
 }
 
 fn by_w(s: &Scenario) -> impl Fn(usize) -> Option<String> + '_ {
@@ -193,12 +190,7 @@ pub fn summary_json(
 /// One CSV row per run.
 pub fn runs_csv(scenario: &Scenario, result: &CampaignResult) -> String {
     let mut s = String::from("mode,trial,platform,program,cmd_v_mps,cmd_w_radps,slope_deg,friction,start_heading_deg,rolled,roll_time_s,roll_direction,max_tilt_deg,liftoff_s,distance_m,sim_time_s,safeable_s,critical_s,unsafe_s,unknown_s,intervention_fraction,waypoints_reached,waypoints_total,wall_s,intervening_ticks,onsets,onsets_needed,onsets_close,distance_kept,waypoints_kept,waypoint_time_s,waypoint_time_off_s\n");
-    let off: std::collections::HashMap<usize, &TrialResult> = result
-        .runs
-        .iter()
-        .filter(|r| r.mode == MonitorChoice::Off)
-        .map(|r| (r.trial, &r.result))
-        .collect();
+    let off = result.off_results();
     let opt = |x: Option<f64>, digits: usize| x.map_or(String::new(), |v| format!("{v:.digits$}"));
     for r in &result.runs {
         let Some(t) = scenario.trial_by_index(r.trial) else {
