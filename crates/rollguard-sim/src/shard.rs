@@ -35,6 +35,12 @@ pub const TIMING: &str = "timing.json";
 /// The journal a running shard appends each finished run to (removed once
 /// the shard is finished): a rerun after a crash resumes from it.
 pub const JOURNAL: &str = "runs.journal.jsonl";
+/// The file a running shard holds an exclusive lock on (`flock`, released
+/// when the process ends, however it ends), with its process id inside: a
+/// second run of the shard into the same folder (a job launched twice, a
+/// requeue while the first still runs) waits for the first, then finds the
+/// shard finished and skips it, or resumes from its journal if it died.
+pub const LOCK: &str = "shard.lock";
 /// The largest manifest, runs or timing file read, bytes (1 GiB: 10,000
 /// trials × 7 modes of runs with onsets stay far below).
 pub const MAX_PART_FILE_BYTES: u64 = 1 << 30;

@@ -405,9 +405,17 @@ fn run_shard(
         inputs,
         "--out",
         out,
-        &[shard::MANIFEST, shard::RUNS, shard::TIMING, shard::JOURNAL],
+        &[
+            shard::MANIFEST,
+            shard::RUNS,
+            shard::TIMING,
+            shard::JOURNAL,
+            shard::LOCK,
+        ],
     )?;
     let spec = manifest.shard;
+    // Held to the end of this function: one process runs a shard's folder.
+    let _lock = lock_shard(out, &format!("{}/{}", spec.k, spec.n))?;
     let report = |skipped: bool, runs: usize, wall_s: f64| {
         if as_json {
             println!(
@@ -548,6 +556,52 @@ fn run_shard(
         .with_context(|| format!("removing {}", journal_path.display()))?;
     report(false, result.runs.len(), result.wall_s);
     Ok(())
+}
+
+/// Takes the exclusive lock on `out`'s [`shard::LOCK`], waiting while
+/// another process holds it, and writes this process's id into it. Where
+/// the folder's file system cannot lock (some network mounts), says so and
+/// runs unprotected rather than not at all.
+fn lock_shard(out: &std::path::Path, shard_name: &str) -> Result<Option<std::fs::File>> {
+    let path = out.join(shard::LOCK);
+    let mut file = std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .read(true)
+        .write(true)
+        .open(&path)
+        .with_context(|| format!("opening {}", path.display()))?;
+    match file.try_lock() {
+        Ok(()) => {}
+        Err(std::fs::TryLockError::WouldBlock) => {
+            let holder = std::fs::read_to_string(&path).unwrap_or_default();
+            let holder = holder.trim();
+            eprintln!(
+                "rollguard campaign: shard {shard_name} in {} is being run by another process{}; \
+                 waiting for it to end",
+                out.display(),
+                if holder.is_empty() {
+                    String::new()
+                } else {
+                    format!(" (pid {holder})")
+                }
+            );
+            file.lock()
+                .with_context(|| format!("waiting for the lock on {}", path.display()))?;
+        }
+        Err(std::fs::TryLockError::Error(e)) => {
+            eprintln!(
+                "rollguard campaign: warning: cannot lock {} ({e}); a second run of this shard \
+                 into the same folder would not be noticed",
+                path.display()
+            );
+            return Ok(None);
+        }
+    }
+    file.set_len(0)
+        .and_then(|()| file.write_all(format!("{}\n", std::process::id()).as_bytes()))
+        .with_context(|| format!("writing {}", path.display()))?;
+    Ok(Some(file))
 }
 
 /// Runs `rollguard campaign merge`.

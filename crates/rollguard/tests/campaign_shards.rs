@@ -166,6 +166,84 @@ fn a_finished_shard_is_skipped_and_a_crashed_one_resumes_to_the_same_partial() {
     std::fs::remove_dir_all(&d).ok();
 }
 
+/// A shard launched twice into one folder (a job submitted twice, a requeue
+/// while the first still runs): the second waits on `shard.lock` for the
+/// first instead of running the same work beside it, then skips the shard
+/// the first finished, or runs it if the first died without finishing.
+#[test]
+fn a_second_run_of_a_shard_waits_for_the_first_then_skips_or_resumes() {
+    use std::io::{BufRead, BufReader, Write};
+    use std::process::{Command, Stdio};
+    let d = scratch("lock");
+    let sc = d.join("tiny.toml");
+    std::fs::write(&sc, tiny(2023)).unwrap();
+    let reference = d.join("reference");
+    cheap_shard(&sc, &reference, 1, 2);
+    let files = ["manifest.json", "runs.jsonl"];
+    let want: Vec<String> = files.iter().map(|f| read(&reference.join(f))).collect();
+    // `first_finishes`: what the first holder does before it lets go.
+    for first_finishes in [true, false] {
+        let part = d.join(format!("part-{first_finishes}"));
+        std::fs::create_dir_all(&part).unwrap();
+        // This test is the first run: it holds the lock, with a pid inside.
+        let mut held = std::fs::File::create(part.join("shard.lock")).unwrap();
+        held.lock().unwrap();
+        writeln!(held, "999999").unwrap();
+        let mut second = Command::new(env!("CARGO_BIN_EXE_rollguard"))
+            .args([
+                "campaign",
+                "--scenario",
+                sc.to_str().unwrap(),
+                "--monitor",
+                "off",
+            ])
+            .args([
+                "--jobs",
+                "1",
+                "--shard",
+                "1/2",
+                "--out",
+                part.to_str().unwrap(),
+            ])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let mut err = BufReader::new(second.stderr.take().unwrap());
+        let mut said = String::new();
+        err.read_line(&mut said).unwrap();
+        assert!(
+            said.contains("is being run by another process (pid 999999); waiting"),
+            "{said}"
+        );
+        // It ran nothing while it waited.
+        assert!(!part.join("manifest.json").exists());
+        assert!(!part.join("runs.journal.jsonl").exists());
+        if first_finishes {
+            for f in files.iter().chain(&["timing.json"]) {
+                std::fs::copy(reference.join(f), part.join(f)).unwrap();
+            }
+        }
+        drop(held);
+        let out = second.wait_with_output().unwrap();
+        let mut rest = String::new();
+        std::io::Read::read_to_string(&mut err, &mut rest).unwrap();
+        assert!(out.status.success(), "{rest}");
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        assert_eq!(
+            stdout.contains("already finished"),
+            first_finishes,
+            "{stdout}{rest}"
+        );
+        let got: Vec<String> = files.iter().map(|f| read(&part.join(f))).collect();
+        assert_eq!(got, want);
+        // The lock names the last holder; it is free again.
+        let lock = std::fs::File::open(part.join("shard.lock")).unwrap();
+        assert!(lock.try_lock().is_ok());
+    }
+    std::fs::remove_dir_all(&d).ok();
+}
+
 /// Shards of `off` only: the cheapest partials, for the refusals.
 fn cheap_shard(sc: &Path, out: &Path, k: usize, n: usize) {
     let (code, _, err) = rollguard(&[
