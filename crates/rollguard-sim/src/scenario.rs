@@ -202,6 +202,10 @@ pub struct RawSensors {
     pub imu_force_noise_mps2: [f64; 3],
     #[serde(default)]
     pub imu_rate_noise_radps: f64,
+    /// The IMU orientation filter's gain (Madgwick β, 1/s; 0 = the true
+    /// orientation).
+    #[serde(default)]
+    pub attitude_filter_gain: f64,
     pub actuation_latency_s: Option<f64>,
     pub tick_s: Option<f64>,
 }
@@ -645,6 +649,13 @@ impl Scenario {
             "in [0, 1] rad/s",
             s.imu_rate_noise_radps,
         )?;
+        check(
+            path,
+            "sensors.attitude_filter_gain",
+            (0.0..=10.0).contains(&s.attitude_filter_gain),
+            "in [0, 10] 1/s",
+            s.attitude_filter_gain,
+        )?;
         for (field, x) in [
             ("sensors.odom_v_noise_mps", s.odom_v_noise_mps),
             ("sensors.odom_w_noise_radps", s.odom_w_noise_radps),
@@ -822,6 +833,7 @@ impl Scenario {
             latency_s: s.latency_s,
             imu_force_noise_mps2: s.imu_force_noise_mps2,
             imu_rate_noise_radps: s.imu_rate_noise_radps,
+            attitude_filter_gain: s.attitude_filter_gain,
         };
         let mut push = |rng: &mut Rng,
                         e: &PlatformEntry,

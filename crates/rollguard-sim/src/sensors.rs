@@ -31,6 +31,13 @@ pub struct SensorSettings {
     pub imu_force_noise_mps2: [f64; 3],
     /// IMU angular-rate noise (1σ per axis), rad/s.
     pub imu_rate_noise_radps: f64,
+    /// Gain of the orientation filter that makes the IMU's orientation
+    /// (imu_filter_madgwick's `gain`, β, 1/s; its default is 0.1): the
+    /// estimate turns with the body (a perfect gyro) and its "up" is pulled
+    /// toward the accelerometer's specific force at 2β rad/s, so it leans
+    /// into sustained accelerations (a skid turn, a stop) as a real filter
+    /// does. 0: the orientation is the true one (noise aside), as before.
+    pub attitude_filter_gain: f64,
 }
 
 impl SensorSettings {
@@ -42,6 +49,7 @@ impl SensorSettings {
         latency_s: 0.0,
         imu_force_noise_mps2: [0.0; 3],
         imu_rate_noise_radps: 0.0,
+        attitude_filter_gain: 0.0,
     };
 }
 
@@ -78,6 +86,9 @@ pub struct Sensors {
     rng: Rng,
     queue: VecDeque<SensorSample>,
     prev_linvel: Option<([f64; 3], f64)>,
+    /// The orientation filter's estimate and the true orientation at the
+    /// last sample (gravity-aligned frame), when `attitude_filter_gain` > 0.
+    filter: Option<(Rotation, Rotation, f64)>,
 }
 
 impl Sensors {
@@ -88,6 +99,7 @@ impl Sensors {
             rng: Rng::new(seed),
             queue: VecDeque::new(),
             prev_linvel: None,
+            filter: None,
         }
     }
 
@@ -119,7 +131,7 @@ impl Sensors {
         } else {
             Rotation::IDENTITY
         };
-        let q = (tilt * body * noise).normalize();
+        let truth_q = (tilt * body).normalize();
         let inv = body.inverse();
         let w = inv
             * Vector::new(
@@ -152,6 +164,24 @@ impl Sensors {
                 f[k] += (sd * self.rng.normal()) as f32;
             }
         }
+        let q = if s.attitude_filter_gain > 0.0 {
+            let est = match self.filter {
+                Some((est, prev_truth, t0)) if now > t0 => filtered(
+                    est,
+                    prev_truth,
+                    truth_q,
+                    f,
+                    2.0 * s.attitude_filter_gain * (now - t0),
+                ),
+                Some((est, _, _)) => est,
+                None => truth_q,
+            };
+            self.filter = Some((est, truth_q, now));
+            (est * noise).normalize()
+        } else {
+            // As before the filter existed, bit for bit.
+            (tilt * body * noise).normalize()
+        };
         let mut w = w;
         if s.imu_rate_noise_radps > 0.0 {
             for k in 0..3 {
@@ -184,5 +214,86 @@ impl Sensors {
             .rev()
             .find(|s| s.stamp_s <= now_s - self.settings.latency_s + 1e-9)
             .copied()
+    }
+}
+
+/// One step of the orientation filter: `est` (body to the gravity-aligned
+/// frame) turns as the body turned from `prev_truth` to `truth` (a perfect
+/// gyro), then its "up" seen from the body is turned toward the measured
+/// specific force `f` (body frame) by at most `max_step_rad`, the rate a
+/// Madgwick filter's normalised gradient step allows. The correction never
+/// overshoots the specific force's direction.
+pub fn filtered(
+    est: Rotation,
+    prev_truth: Rotation,
+    truth: Rotation,
+    f: Vector,
+    max_step_rad: f64,
+) -> Rotation {
+    let turned = (est * (prev_truth.inverse() * truth)).normalize();
+    let Some(measured) = f.try_normalize() else {
+        return turned;
+    };
+    let up = turned.inverse() * Vector::Z;
+    let axis = up.cross(measured);
+    let angle = f64::from(up.dot(measured).clamp(-1.0, 1.0)).acos();
+    let Some(axis) = axis.try_normalize() else {
+        return turned;
+    };
+    let step = angle.min(max_step_rad.max(0.0));
+    // Turning the body-frame "up" toward `measured` about `axis` is turning
+    // the body the other way under the estimated frame.
+    (turned * Rotation::from_axis_angle(axis, -(step as f32))).normalize()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The tilt of `q`'s up from the gravity frame's, rad.
+    fn tilt_rad(q: Rotation) -> f64 {
+        f64::from((q * Vector::Z).dot(Vector::Z).clamp(-1.0, 1.0)).acos()
+    }
+
+    #[test]
+    fn the_filter_holds_the_true_orientation_where_the_specific_force_is_gravity() {
+        // Standing on 30°: the body's z axis is 30° from up and the
+        // accelerometer reads g along the gravity frame's up.
+        let truth = Rotation::from_rotation_y(30f32.to_radians());
+        let f = truth.inverse() * Vector::new(0.0, 0.0, G_MPS2 as f32);
+        let mut est = truth;
+        for _ in 0..500 {
+            est = filtered(est, truth, truth, f, 2.0 * 0.1 * 0.02);
+        }
+        assert!((tilt_rad(est) - 30f64.to_radians()).abs() < 1e-5);
+    }
+
+    #[test]
+    fn the_filter_leans_into_a_sustained_turn_at_two_beta_and_stops_at_the_specific_force() {
+        // Level, turning left with 2 m/s² toward the centre (1 m/s at
+        // 2 rad/s): the specific force leans atan(2 / 9.81) = 11.52° from
+        // up toward the centre (the body's +y). At β = 0.1 the estimate
+        // moves 0.2 rad/s: 5.73° after 0.5 s, all 11.52° by 1.5 s.
+        let level = Rotation::IDENTITY;
+        let f = Vector::new(0.0, 2.0, G_MPS2 as f32);
+        let (mut est, dt) = (level, 0.02);
+        for _ in 0..25 {
+            est = filtered(est, level, level, f, 2.0 * 0.1 * dt);
+        }
+        assert!(
+            (tilt_rad(est).to_degrees() - 5.730).abs() < 0.01,
+            "{}",
+            tilt_rad(est).to_degrees()
+        );
+        for _ in 0..50 {
+            est = filtered(est, level, level, f, 2.0 * 0.1 * dt);
+        }
+        let want = (2.0f64 / G_MPS2).atan().to_degrees();
+        assert!((tilt_rad(est).to_degrees() - want).abs() < 0.01);
+        // The estimated up, seen from the body, is the specific force's
+        // direction: the filter believes the body is rolled right side down
+        // (the turn's outside), so its "gravity" pulls toward the outside.
+        let up_in_body = est.inverse() * Vector::Z;
+        assert!(up_in_body.y > 0.19 && up_in_body.y < 0.21, "{up_in_body:?}");
     }
 }
