@@ -122,6 +122,21 @@ fn bad_scenario_values_name_the_key() {
     .unwrap_err()
     .to_string();
     assert!(e.contains("monitor.terrain_friction"), "{e}");
+    for bad in ["-0.1", "11.0", "nan"] {
+        let e = Scenario::parse(
+            "bad",
+            &PAPER.replace(
+                "tick_s = 0.02",
+                &format!("tick_s = 0.02\nattitude_filter_gain = {bad}"),
+            ),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("sensors.attitude_filter_gain") && e.contains("[0, 10] 1/s"),
+            "{e}"
+        );
+    }
     for (key, bad, shown) in [
         ("counterfactual_horizon_s", "0.0", "found 0"),
         ("counterfactual_horizon_s", "nan", "found NaN"),
