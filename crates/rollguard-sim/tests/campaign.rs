@@ -218,7 +218,18 @@ fn small_campaign_unmonitored_rolls_and_the_monitored_vehicle_never_rolls_sidewa
 /// command (README "Field campaign").
 #[test]
 fn field_campaign_slice_unmonitored_rolls_and_the_monitor_never_does() {
-    field_slice_unmonitored_rolls_and_the_monitor_never_does(None);
+    field_slice_unmonitored_rolls_and_the_monitor_never_does(None, 0.0);
+}
+
+/// The same slice with the attitude from an accelerometer-corrected
+/// orientation filter at imu_filter_madgwick's default gain (0.1), which
+/// leans into every sustained acceleration, where the shipped scenarios
+/// feed the true attitude: monitored none roll (2026-12-17; the full
+/// campaigns, brake 0 and limit 0 on field, random-slopes and paper-40deg,
+/// are in README "An IMU orientation filter").
+#[test]
+fn field_slice_with_an_imu_orientation_filter_never_rolls() {
+    field_slice_unmonitored_rolls_and_the_monitor_never_does(None, 0.1);
 }
 
 /// The same slice on a platform that answers 0.15 s after the monitor's
@@ -229,7 +240,7 @@ fn field_campaign_slice_unmonitored_rolls_and_the_monitor_never_does() {
 /// limit 0 of 210, is in README "Field campaign").
 #[test]
 fn field_slice_with_a_real_huskys_actuation_latency_the_monitor_was_not_told_never_rolls() {
-    field_slice_unmonitored_rolls_and_the_monitor_never_does(Some(0.15));
+    field_slice_unmonitored_rolls_and_the_monitor_never_does(Some(0.15), 0.0);
 }
 
 /// Paper-40deg (μ 3) with the real Husky's 0.15 s actuation latency, the
@@ -270,8 +281,12 @@ fn unmonitored_rolls_and_the_monitor_never_does(s: &Scenario) {
 }
 
 /// Two trials per platform of the field campaign, optionally with the
-/// actuation latency replaced (s), run off, brake and limit.
-fn field_slice_unmonitored_rolls_and_the_monitor_never_does(actuation_latency_s: Option<f64>) {
+/// actuation latency replaced (s), with the IMU orientation filter's gain
+/// (1/s, 0 = the true attitude), run off, brake and limit.
+fn field_slice_unmonitored_rolls_and_the_monitor_never_does(
+    actuation_latency_s: Option<f64>,
+    attitude_filter_gain: f64,
+) {
     let mut s =
         Scenario::parse("field.toml", include_str!("../../../scenarios/field.toml")).unwrap();
     let per_platform = 30;
@@ -288,6 +303,7 @@ fn field_slice_unmonitored_rolls_and_the_monitor_never_does(actuation_latency_s:
         );
         s.actuation_latency_s = l;
     }
+    s.sensors.attitude_filter_gain = attitude_filter_gain;
     unmonitored_rolls_and_the_monitor_never_does(&s);
 }
 
