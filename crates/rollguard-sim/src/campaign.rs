@@ -62,6 +62,7 @@ pub fn spec_for(
         start_yaw_rad: trial.start_yaw_rad,
         program: trial.program.clone(),
         settle_s: scenario.settle_s,
+        set_down: scenario.set_down,
         duration_s: trial.duration_s,
         rollover_tilt_rad: scenario.rollover_tilt_rad,
         tick_s: scenario.tick_s,

@@ -176,6 +176,7 @@ pub fn summary_json(
             "dt_s": scenario.trials.first().map(|t| t.physics.dt_s),
             "solver_iterations": scenario.trials.first().map(|t| t.physics.solver_iterations),
             "pgs_iterations": scenario.trials.first().map(|t| t.physics.pgs_iterations),
+            "set_down": scenario.set_down.as_str(),
             "monitor_period_s": scenario.monitor.period_s,
             "rho_max": scenario.monitor.rho_max,
             "tick_s": scenario.tick_s,

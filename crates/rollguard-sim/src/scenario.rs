@@ -12,7 +12,7 @@ use serde::Deserialize;
 use crate::autonomy::{random_program, teleop_program, Program};
 use crate::rng::Rng;
 use crate::sensors::SensorSettings;
-use crate::trial::CounterfactualSettings;
+use crate::trial::{CounterfactualSettings, SetDown};
 use crate::vehicle::PhysicsSettings;
 
 /// Why a scenario could not be used.
@@ -115,6 +115,9 @@ pub struct RawPhysics {
     /// [`DEFAULT_PGS_ITERATIONS`]).
     #[serde(default)]
     pub pgs_iterations: Option<usize>,
+    /// `"drop"` (default) or `"tilt-up"` ([`crate::trial::SetDown`]).
+    #[serde(default)]
+    pub set_down: Option<String>,
     pub rollover_tilt_deg: f64,
     pub settle_s: f64,
 }
@@ -296,6 +299,8 @@ pub struct Scenario {
     pub tick_s: f64,
     /// Settle time, s.
     pub settle_s: f64,
+    /// How each trial puts its vehicle on the slope.
+    pub set_down: SetDown,
     /// Rollover tilt, rad.
     pub rollover_tilt_rad: f64,
     /// How intervention onsets are scored (`[scoring]`).
@@ -550,6 +555,16 @@ impl Scenario {
             "in [1, 64]",
             pgs_iterations,
         )?;
+        let set_down_name = ph.set_down.as_deref().unwrap_or("drop");
+        let set_down = SetDown::parse(set_down_name);
+        check(
+            path,
+            "physics.set_down",
+            set_down.is_some(),
+            "\"drop\" or \"tilt-up\"",
+            format!("{set_down_name:?}"),
+        )?;
+        let set_down = set_down.unwrap_or_default();
         check(
             path,
             "physics.rollover_tilt_deg",
@@ -1136,6 +1151,7 @@ impl Scenario {
             actuation_latency_s,
             tick_s,
             settle_s: ph.settle_s,
+            set_down,
             rollover_tilt_rad: ph.rollover_tilt_deg.to_radians(),
             counterfactual,
             score_interventions: false,

@@ -84,6 +84,42 @@ impl MonitorChoice {
     }
 }
 
+/// How a trial puts its vehicle on the slope (`physics.set_down`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum SetDown {
+    /// Dropped 2 mm onto the slope itself, wheels held (every reported
+    /// count until 2026-12-17). A vehicle standing near its static limit
+    /// can tip over from that drop alone: field-300 trial 1901, a top-box
+    /// Jackal at 0.79 of its limit on 36°, rolls 0.70 s after the settle in
+    /// every mode.
+    #[default]
+    Drop,
+    /// Set down on flat ground, the plane then tilted to the slope at
+    /// [`crate::simcheck::STATIC_TILT_TO_START_DEG_PER_S`] with the wheels
+    /// held, as the statics check does and as a robot drives onto a slope:
+    /// no drop. Costs the tilt's simulated time (3.6 s on 36°).
+    TiltUp,
+}
+
+impl SetDown {
+    /// The name a scenario file uses.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Drop => "drop",
+            Self::TiltUp => "tilt-up",
+        }
+    }
+
+    /// From a scenario file's name.
+    pub fn parse(s: &str) -> Option<Self> {
+        match s {
+            "drop" => Some(Self::Drop),
+            "tilt-up" => Some(Self::TiltUp),
+            _ => None,
+        }
+    }
+}
+
 /// Everything one trial needs.
 #[derive(Clone, Debug)]
 pub struct TrialSpec {
@@ -107,6 +143,8 @@ pub struct TrialSpec {
     pub program: Program,
     /// Time with zero command before the program starts, s.
     pub settle_s: f64,
+    /// How the vehicle is put on the slope before it settles.
+    pub set_down: SetDown,
     /// Program duration, s.
     pub duration_s: f64,
     /// Rollover when the chassis up axis is this far from the slope normal, rad.
@@ -425,8 +463,16 @@ pub fn run_trial(spec: &TrialSpec) -> Result<TrialResult, TrialError> {
     let dt = spec.physics.dt_s;
     let steps_per_tick = ((spec.tick_s / dt).round() as u64).max(1);
     let tick = steps_per_tick as f64 * dt;
+    let flat = PhysicsSettings {
+        slope_rad: 0.0,
+        ..spec.physics
+    };
+    let start_physics = match spec.set_down {
+        SetDown::Drop => spec.physics,
+        SetDown::TiltUp => flat,
+    };
     let mut plant = Plant {
-        world: World::new(&spec.truth_platform, spec.physics, spec.start_yaw_rad),
+        world: World::new(&spec.truth_platform, start_physics, spec.start_yaw_rad),
         drive: DiffDrive::new(&spec.truth_platform, dt),
         sensors: Sensors::new(spec.sensors, spec.noise_seed),
         autonomy: Autonomy::new(spec.program.clone()),
@@ -443,6 +489,26 @@ pub fn run_trial(spec: &TrialSpec) -> Result<TrialResult, TrialError> {
     // starts: the first tick has a reading as old as the sensor latency
     // (before, it had none, and every monitored trial began with a
     // fail-safe stop and its release: an onset no robot would show).
+    if spec.set_down == SetDown::TiltUp {
+        // Tilted up from flat with the wheels held, the sensors running;
+        // then the settle as for a drop.
+        let target = spec.physics.slope_rad;
+        let rate = crate::simcheck::STATIC_TILT_TO_START_DEG_PER_S.to_radians() * dt;
+        let mut slope = 0.0f64;
+        let mut k = 0u64;
+        while slope < target {
+            slope = (slope + rate).min(target);
+            plant.world.set_slope(slope);
+            plant.drive.step(Twist::ZERO);
+            plant.world.set_wheel_targets(0.0, 0.0);
+            plant.world.step();
+            plant.physics_steps += 1;
+            k += 1;
+            if k % steps_per_tick == 0 {
+                plant.sensors.sample(&plant.world, &plant.drive);
+            }
+        }
+    }
     let settle_steps = (spec.settle_s / dt).round() as u64;
     for i in 0..settle_steps {
         plant.drive.step(Twist::ZERO);

@@ -122,6 +122,19 @@ fn bad_scenario_values_name_the_key() {
     .unwrap_err()
     .to_string();
     assert!(e.contains("monitor.terrain_friction"), "{e}");
+    let e = Scenario::parse(
+        "bad",
+        &PAPER.replace(
+            "pgs_iterations = 8",
+            "pgs_iterations = 8\nset_down = \"lower\"",
+        ),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("physics.set_down") && e.contains("tilt-up") && e.contains("lower"),
+        "{e}"
+    );
     for bad in ["-0.1", "11.0", "nan"] {
         let e = Scenario::parse(
             "bad",
@@ -549,4 +562,36 @@ fn the_brake_does_not_pitch_a_husky_over_after_cutting_a_turn_on_40_degrees() {
             r.max_tilt_deg
         );
     }
+}
+
+/// The simulator's start, not the monitor (README "The largest campaign so
+/// far"): in the 2,100-run field campaign (`field.toml` with 300 trials per
+/// platform) trial 1901, a top-box Jackal at 0.79 of its static limit on
+/// 36°, tipped over from the 2 mm drop onto the slope 0.70 s after the
+/// settle in every mode, off included. Tilted onto the slope instead, it
+/// stands: the unmonitored run is driven over later by its program, and the
+/// monitor keeps it upright.
+#[test]
+fn a_vehicle_tilted_onto_the_slope_stands_where_the_drop_tips_it() {
+    use rollguard_sim::trial::SetDown;
+    let text = include_str!("../../../scenarios/field.toml").replace(
+        "trials = 30          # per platform",
+        "trials = 300         # per platform",
+    );
+    let mut s = Scenario::parse("field-300.toml", &text).unwrap();
+    assert_eq!(s.trials.len(), 2100, "field.toml changed; update this test");
+    s.trials.retain(|t| t.index == 1901);
+    assert_eq!(s.trials[0].platform_name, "jackal-top-box");
+    let run = |s: &Scenario, mode| run_trial(&spec_for(s, &s.trials[0], mode, false)).unwrap();
+    assert_eq!(s.set_down, SetDown::Drop);
+    let dropped = run(&s, MonitorChoice::Off);
+    assert!(
+        dropped.rolled && dropped.roll_time_s.is_some_and(|t| t < 1.0),
+        "{dropped:?}"
+    );
+    s.set_down = SetDown::TiltUp;
+    let off = run(&s, MonitorChoice::Off);
+    assert!(off.roll_time_s.is_some_and(|t| t > 1.5), "{off:?}");
+    let limit = run(&s, MonitorChoice::Limit);
+    assert!(!limit.rolled && limit.max_tilt_deg < 2.0, "{limit:?}");
 }
