@@ -131,7 +131,6 @@ impl Sensors {
         } else {
             Rotation::IDENTITY
         };
-        let truth_q = (tilt * body).normalize();
         let inv = body.inverse();
         let w = inv
             * Vector::new(
@@ -165,6 +164,7 @@ impl Sensors {
             }
         }
         let q = if s.attitude_filter_gain > 0.0 {
+            let truth_q = (tilt * body).normalize();
             let est = match self.filter {
                 Some((est, prev_truth, t0)) if now > t0 => filtered(
                     est,

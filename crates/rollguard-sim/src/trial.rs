@@ -358,6 +358,14 @@ struct Sensed {
 }
 
 impl Plant {
+    /// One physics step with the wheels held (the set-down and the settle).
+    fn hold_step(&mut self) {
+        self.drive.step(Twist::ZERO);
+        self.world.set_wheel_targets(0.0, 0.0);
+        self.world.step();
+        self.physics_steps += 1;
+    }
+
     fn sense(&mut self) -> Sensed {
         let now_s = self.world.time_s();
         self.sensors.sample(&self.world, &self.drive);
@@ -463,13 +471,12 @@ pub fn run_trial(spec: &TrialSpec) -> Result<TrialResult, TrialError> {
     let dt = spec.physics.dt_s;
     let steps_per_tick = ((spec.tick_s / dt).round() as u64).max(1);
     let tick = steps_per_tick as f64 * dt;
-    let flat = PhysicsSettings {
-        slope_rad: 0.0,
-        ..spec.physics
-    };
     let start_physics = match spec.set_down {
         SetDown::Drop => spec.physics,
-        SetDown::TiltUp => flat,
+        SetDown::TiltUp => PhysicsSettings {
+            slope_rad: 0.0,
+            ..spec.physics
+        },
     };
     let mut plant = Plant {
         world: World::new(&spec.truth_platform, start_physics, spec.start_yaw_rad),
@@ -484,11 +491,6 @@ pub fn run_trial(spec: &TrialSpec) -> Result<TrialResult, TrialError> {
         t0_s: 0.0,
     };
 
-    // Settle on the slope with the wheels held. The sensors run meanwhile,
-    // at the tick rate, as a real robot's publish before its program
-    // starts: the first tick has a reading as old as the sensor latency
-    // (before, it had none, and every monitored trial began with a
-    // fail-safe stop and its release: an onset no robot would show).
     if spec.set_down == SetDown::TiltUp {
         // Tilted up from flat with the wheels held, the sensors running;
         // then the settle as for a drop.
@@ -499,22 +501,21 @@ pub fn run_trial(spec: &TrialSpec) -> Result<TrialResult, TrialError> {
         while slope < target {
             slope = (slope + rate).min(target);
             plant.world.set_slope(slope);
-            plant.drive.step(Twist::ZERO);
-            plant.world.set_wheel_targets(0.0, 0.0);
-            plant.world.step();
-            plant.physics_steps += 1;
+            plant.hold_step();
             k += 1;
             if k % steps_per_tick == 0 {
                 plant.sensors.sample(&plant.world, &plant.drive);
             }
         }
     }
+    // Settle on the slope with the wheels held. The sensors run meanwhile,
+    // at the tick rate, as a real robot's publish before its program
+    // starts: the first tick has a reading as old as the sensor latency
+    // (before, it had none, and every monitored trial began with a
+    // fail-safe stop and its release: an onset no robot would show).
     let settle_steps = (spec.settle_s / dt).round() as u64;
     for i in 0..settle_steps {
-        plant.drive.step(Twist::ZERO);
-        plant.world.set_wheel_targets(0.0, 0.0);
-        plant.world.step();
-        plant.physics_steps += 1;
+        plant.hold_step();
         // Ticks before t0 only: the first tick samples t0 itself.
         let left = settle_steps - 1 - i;
         if left > 0 && left % steps_per_tick == 0 {

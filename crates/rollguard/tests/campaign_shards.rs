@@ -190,21 +190,7 @@ fn a_second_run_of_a_shard_waits_for_the_first_then_skips_or_resumes() {
         held.lock().unwrap();
         writeln!(held, "999999").unwrap();
         let mut second = Command::new(env!("CARGO_BIN_EXE_rollguard"))
-            .args([
-                "campaign",
-                "--scenario",
-                sc.to_str().unwrap(),
-                "--monitor",
-                "off",
-            ])
-            .args([
-                "--jobs",
-                "1",
-                "--shard",
-                "1/2",
-                "--out",
-                part.to_str().unwrap(),
-            ])
+            .args(cheap_shard_args(&sc, &part, 1, 2))
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())
             .spawn()
@@ -244,21 +230,34 @@ fn a_second_run_of_a_shard_waits_for_the_first_then_skips_or_resumes() {
     std::fs::remove_dir_all(&d).ok();
 }
 
-/// Shards of `off` only: the cheapest partials, for the refusals.
-fn cheap_shard(sc: &Path, out: &Path, k: usize, n: usize) {
-    let (code, _, err) = rollguard(&[
+/// The arguments of a shard of `off` only: the cheapest partials.
+fn cheap_shard_args(sc: &Path, out: &Path, k: usize, n: usize) -> Vec<String> {
+    let (sc, out) = (sc.to_str().unwrap(), out.to_str().unwrap());
+    [
         "campaign",
         "--scenario",
-        sc.to_str().unwrap(),
+        sc,
         "--monitor",
         "off",
         "--jobs",
         "1",
-        "--shard",
-        &format!("{k}/{n}"),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    ]
+    .into_iter()
+    .map(String::from)
+    .chain([
+        "--shard".into(),
+        format!("{k}/{n}"),
+        "--out".into(),
+        out.into(),
+    ])
+    .collect()
+}
+
+/// Shards of `off` only: the cheapest partials, for the refusals.
+fn cheap_shard(sc: &Path, out: &Path, k: usize, n: usize) {
+    let args = cheap_shard_args(sc, out, k, n);
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let (code, _, err) = rollguard(&args);
     assert_eq!(code, 0, "{err}");
 }
 
