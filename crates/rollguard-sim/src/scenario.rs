@@ -115,7 +115,7 @@ pub struct RawPhysics {
     /// [`DEFAULT_PGS_ITERATIONS`]).
     #[serde(default)]
     pub pgs_iterations: Option<usize>,
-    /// `"drop"` (default) or `"tilt-up"` ([`crate::trial::SetDown`]).
+    /// `"tilt-up"` (default) or `"drop"` ([`crate::trial::SetDown`]).
     #[serde(default)]
     pub set_down: Option<String>,
     pub rollover_tilt_deg: f64,
@@ -555,13 +555,16 @@ impl Scenario {
             "in [1, 64]",
             pgs_iterations,
         )?;
-        let set_down_name = ph.set_down.as_deref().unwrap_or("drop");
+        let set_down_name = ph
+            .set_down
+            .as_deref()
+            .unwrap_or(SetDown::default().as_str());
         let set_down = SetDown::parse(set_down_name);
         check(
             path,
             "physics.set_down",
             set_down.is_some(),
-            "\"drop\" or \"tilt-up\"",
+            "\"tilt-up\" or \"drop\"",
             format!("{set_down_name:?}"),
         )?;
         let set_down = set_down.unwrap_or_default();

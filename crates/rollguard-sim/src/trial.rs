@@ -91,13 +91,14 @@ pub enum SetDown {
     /// count until 2026-12-17). A vehicle standing near its static limit
     /// can tip over from that drop alone: field-300 trial 1901, a top-box
     /// Jackal at 0.79 of its limit on 36°, rolls 0.70 s after the settle in
-    /// every mode.
-    #[default]
+    /// every mode. Kept to reproduce those counts.
     Drop,
     /// Set down on flat ground, the plane then tilted to the slope at
     /// [`crate::simcheck::STATIC_TILT_TO_START_DEG_PER_S`] with the wheels
     /// held, as the statics check does and as a robot drives onto a slope:
-    /// no drop. Costs the tilt's simulated time (3.6 s on 36°).
+    /// no drop. Costs the tilt's simulated time (3.6 s on 36°). The default
+    /// since 2026-12-17 (late): a start is then what the statics say it is.
+    #[default]
     TiltUp,
 }
 

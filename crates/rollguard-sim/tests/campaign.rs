@@ -124,10 +124,7 @@ fn bad_scenario_values_name_the_key() {
     assert!(e.contains("monitor.terrain_friction"), "{e}");
     let e = Scenario::parse(
         "bad",
-        &PAPER.replace(
-            "pgs_iterations = 8",
-            "pgs_iterations = 8\nset_down = \"lower\"",
-        ),
+        &PAPER.replace("set_down = \"tilt-up\"", "set_down = \"lower\""),
     )
     .unwrap_err()
     .to_string();
@@ -370,7 +367,7 @@ fn determinism_golden_of_the_first_paper_trial() {
     assert_eq!((got.0, got.1.as_str(), got.2.as_str(), got.3), want);
 }
 
-const GOLDEN: (bool, &str, &str, u64) = (true, "13.798394", "76.555255", 9620);
+const GOLDEN: (bool, &str, &str, u64) = (true, "4.987073", "76.557251", 8081);
 
 #[test]
 fn recorded_bag_reads_back_with_every_topic() {
@@ -448,14 +445,17 @@ fn a_trial_keeps_its_identity_when_only_some_trials_run() {
 /// tilt stop never lets the vehicle move. The gravity-only force-angle
 /// measure (static tip 48.9 deg on the Husky's weak side) acts only when
 /// the sensed attitude, the plane plus the chassis rocking up to 17 deg on
-/// its tyres, passes the static tip: then its scale is 0, a hard stop
-/// (measured 2026-12-17 with 8 contact sweeps: this trial rolls unmonitored,
-/// 76.6 deg; fasm's stops keep it upright, rocking to 16.5 deg. With one
-/// sweep neither rolled and fasm rocked further than the unmonitored run).
+/// its tyres, passes the static tip: then its scale is 0, a hard stop, too
+/// late to count on. Measured with 8 contact sweeps: set down with the
+/// 2 mm drop (before 2026-12-17, late) the unmonitored run rolled at 9.1 s
+/// and fasm's stops kept it upright, rocking to 16.5 deg; tilted up onto
+/// the slope (the default since) the unmonitored run rolls at 3.6 s and
+/// fasm's first stop, at 2.3 s with the chassis rocked 9.7 deg off the
+/// plane, does not save it (rolled at 3.7 s). With one sweep neither rolled.
 #[test]
 fn the_baselines_run_in_the_loop_as_their_policies_say() {
     let s = small_paper(1);
-    let run = |m| run_trial(&spec_for(&s, &s.trials[0], m, false)).unwrap();
+    let run = |m| run_trial(&spec_for(&s, &s.trials[0], m, m == MonitorChoice::Fasm)).unwrap();
     let off = run(MonitorChoice::Off);
     let lat = run(MonitorChoice::LateralAccel);
     // Passive while the chassis is upright: its first change of the command
@@ -488,9 +488,18 @@ fn the_baselines_run_in_the_loop_as_their_policies_say() {
         "{}",
         fasm.intervention_fraction
     );
+    // It acts only once the chassis has rocked off the 40 deg plane toward
+    // its 48.9 deg static tip: never while it sits on its tyres.
+    let first = fasm.onsets.first().map(|o| o.t_s).unwrap_or(f64::INFINITY);
+    let rocked_deg = fasm
+        .trace
+        .iter()
+        .filter(|p| p.t_s <= first)
+        .map(|p| p.tilt_deg)
+        .fold(0.0, f64::max);
     assert!(
-        off.rolled && !fasm.rolled && fasm.max_tilt_deg > 10.0,
-        "fasm: rolled {} max tilt {:.1}; off: rolled {} max tilt {:.1}",
+        off.rolled && rocked_deg > 8.0 && fasm.max_tilt_deg > 10.0,
+        "fasm: first stop at {first} s, rocked {rocked_deg:.1} deg by then, rolled {} max tilt {:.1}; off: rolled {} max tilt {:.1}",
         fasm.rolled,
         fasm.max_tilt_deg,
         off.rolled,
@@ -583,7 +592,8 @@ fn a_vehicle_tilted_onto_the_slope_stands_where_the_drop_tips_it() {
     s.trials.retain(|t| t.index == 1901);
     assert_eq!(s.trials[0].platform_name, "jackal-top-box");
     let run = |s: &Scenario, mode| run_trial(&spec_for(s, &s.trials[0], mode, false)).unwrap();
-    assert_eq!(s.set_down, SetDown::Drop);
+    assert_eq!(s.set_down, SetDown::TiltUp, "the default");
+    s.set_down = SetDown::Drop;
     let dropped = run(&s, MonitorChoice::Off);
     assert!(
         dropped.rolled && dropped.roll_time_s.is_some_and(|t| t < 1.0),
