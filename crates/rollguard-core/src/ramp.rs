@@ -78,6 +78,21 @@ impl RampStart {
     }
 }
 
+/// Whether holding speed (a_x = 0) loads the front past `rho_max` at the
+/// pull `longitudinal_gravity_mps2.hi`, and the rear at its `lo`.
+fn hold_overloads(
+    index: &RolloverIndex,
+    rho_max: f64,
+    longitudinal_gravity_mps2: Interval,
+    cos_slope: f64,
+) -> (bool, bool) {
+    let (front_lo, _) =
+        index.end_accel_limits_mps2(rho_max, longitudinal_gravity_mps2.hi, cos_slope);
+    let (_, rear_hi) =
+        index.end_accel_limits_mps2(rho_max, longitudinal_gravity_mps2.lo, cos_slope);
+    (front_lo > 0.0, rear_hi < 0.0)
+}
+
 /// `x` clamped into the span from 0 to `bound` (either sign).
 pub fn clamp_toward_zero(x: f64, bound: f64) -> f64 {
     if bound >= 0.0 {
@@ -107,6 +122,10 @@ pub(crate) struct Ramps {
     /// the former by scaling both down.
     wheel_speed_max_mps: f64,
     controller_half_track_m: f64,
+    /// Whether holding speed loads (the front, the rear) past ρ_max itself:
+    /// the premise of [`Ramps::drive_under_cg`]. From the pull over the
+    /// swept headings unless [`Ramps::holding_at`] gave the state's own.
+    hold_overloads: (bool, bool),
     /// Where this tick's ramps start.
     start: RampStart,
 }
@@ -132,6 +151,7 @@ impl Ramps {
         let limits = &platform.limits;
         let a = limits.accel_max_mps2;
         Self {
+            hold_overloads: hold_overloads(index, rho_max, longitudinal_gravity_mps2, cos_slope),
             decel_mps2: (-lo).min(a),
             accel_mps2: hi.min(a),
             accel_max_mps2: a,
@@ -142,6 +162,24 @@ impl Ramps {
                 * platform.geometry.track_m
                 * platform.kinematics.controller_track_multiplier,
             start,
+        }
+    }
+
+    /// The same rates, with whether holding speed overloads an end judged
+    /// at `longitudinal_gravity_mps2`, the pull at the state's own heading
+    /// (its `hi` for the front, `lo` for the rear), rather than over every
+    /// heading the ramp may sweep: the speed-up answers a chassis already
+    /// going over, not one that might turn toward the fall line.
+    pub fn holding_at(
+        self,
+        index: &RolloverIndex,
+        longitudinal_gravity_mps2: Interval,
+        cos_slope: f64,
+        rho_max: f64,
+    ) -> Self {
+        Self {
+            hold_overloads: hold_overloads(index, rho_max, longitudinal_gravity_mps2, cos_slope),
+            ..self
         }
     }
 
@@ -206,15 +244,20 @@ impl Ramps {
         // (the end-safe deceleration of the motion, the end-safe rate of
         // speeding up in its direction; both already capped at the
         // platform's acceleration limit by `Ramps::new`)
-        let (brake_room, speed_up) = if v > 0.0 {
-            (self.decel_mps2, self.accel_mps2)
+        let (brake_room, speed_up, overloaded) = if v > 0.0 {
+            (self.decel_mps2, self.accel_mps2, self.hold_overloads.0)
         } else if v < 0.0 {
-            (self.accel_mps2, self.decel_mps2)
+            (self.accel_mps2, self.decel_mps2, self.hold_overloads.1)
         } else {
             return None;
         };
         let faster_same_way = cmd_v_mps * v > 0.0 && cmd_v_mps.abs() > v.abs();
-        if brake_room > 0.0 || speed_up <= 0.0 || !faster_same_way {
+        // Only where holding speed itself loads the leading end past ρ_max:
+        // where it is merely past the ramps' aim, the speed-up would add
+        // speed toward that end that must later be braked off at a rate
+        // the end cannot take (a Jackal creeping at 1 mm/s on 41.9°, front
+        // 0.76 standing: driven downhill instead of held).
+        if brake_room > 0.0 || speed_up <= 0.0 || !faster_same_way || !overloaded {
             return None;
         }
         // From the previous output where it is faster the same way: the
@@ -374,6 +417,37 @@ mod tests {
         // On 40° braking is still end-safe: 0.72·g·cos40/0.7375 = 7.334 >
         // g·sin40 = 6.3035, a 1.03 m/s² stop.
         assert_eq!(husky_ramps(40.0, true, 0.6).drive_under_cg(1.0), None);
+    }
+
+    /// Regression: the speed-up's premise is that holding speed loads the
+    /// leading end past ρ_max itself, not merely past the ramps' 0.72 aim.
+    #[test]
+    fn a_speed_up_only_where_holding_speed_loads_the_leading_end_past_the_limit() {
+        // Husky on 45° facing downhill: the pull g·sin45 = 6.9344 m/s² is
+        // past the aim's 0.72·g·cos45/0.7375 = 6.7698 (the end-safe
+        // deceleration is −0.165 m/s²) but under the limit's
+        // 0.8·g·cos45/0.7375 = 7.5220: holding speed keeps the front at
+        // 0.7375·6.9344/(g·cos45) = 0.7375. The stop, not the speed-up.
+        let r = husky_ramps(45.0, true, 0.6);
+        assert!(r.decel_mps2 < 0.0, "{}", r.decel_mps2);
+        assert_eq!(r.drive_under_cg(1.0), None);
+        // On 50° (front 0.878 holding speed, worked above) it still is.
+        assert!(husky_ramps(50.0, true, 0.6).drive_under_cg(1.0).is_some());
+        // Judged at the state's own heading, 60° off the fall line (pull
+        // g·sin50·cos60 = 3.7562, front 0.439), the sweep toward the fall
+        // line no longer makes it one.
+        let p = crate::presets::husky();
+        let index = crate::rollover::RolloverIndex::new(&p, crate::rollover::IndexForm::PerSide);
+        let a = 50f64.to_radians();
+        let now = crate::math::G_MPS2 * libm::sin(a) * 0.5;
+        let r = husky_ramps(50.0, true, 0.6).holding_at(
+            &index,
+            Interval::point(now),
+            libm::cos(a),
+            0.8,
+        );
+        assert!(r.decel_mps2 < 0.0);
+        assert_eq!(r.drive_under_cg(1.0), None);
     }
 
     /// Regression (paper-40deg with a 0.15 s actuation delay, trial 37,

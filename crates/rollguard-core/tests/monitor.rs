@@ -976,17 +976,35 @@ fn no_speed_up_where_friction_cannot_guarantee_a_stop() {
             "{mode:?}: {d:?}"
         );
     }
-    // Where the told grip can stop it (1.0 > 0.90) the speed-up is still
-    // chosen from this near-standstill (both tubes fail: the heading may
-    // swing to the fall line, front index 0.87). Open question: holding
-    // still keeps the front at 0.76 < 0.8, so the README's premise for the
-    // speed-up ("even holding speed loads the leading end past the limit")
-    // does not hold here; the code tests the ramp's 0.9 rho_max target.
-    let mut m = Monitor::new(presets::jackal(), Settings::default()).unwrap();
-    let d = m.step(
-        0.0,
-        &state(41.914, -28.8, 0.001, 0.02, 0.0),
-        Twist::new(1.68, -3.37),
-    );
-    assert_eq!(d.reason, Reason::DriveUnderCg, "{d:?}");
+}
+
+/// Where the told grip can stop it (1.0 > tan 41.9° = 0.90), the same
+/// creeping Jackal was sped downhill too (`drive_under_cg`: both tubes
+/// fail, the heading may swing to the fall line, front index 0.87 there),
+/// though holding still keeps its front at 0.76 < 0.8: the speed-up's
+/// premise, that even holding speed loads the leading end past the limit,
+/// was tested at the ramps' 0.72 aim over the swept headings. It is now
+/// tested at ρ_max at the measured heading: the output is the stop.
+#[test]
+fn a_creeping_vehicle_within_its_limit_is_stopped_not_sped_up() {
+    for mode in [Mode::Brake, Mode::Limit] {
+        let mut m = Monitor::new(
+            presets::jackal(),
+            Settings {
+                mode,
+                ..Settings::default()
+            },
+        )
+        .unwrap();
+        let d = m.step(
+            0.0,
+            &state(41.914, -28.8, 0.001, 0.02, 0.0),
+            Twist::new(1.68, -3.37),
+        );
+        assert_ne!(d.reason, Reason::DriveUnderCg, "{mode:?}: {d:?}");
+        assert!(
+            d.output.v_mps <= 0.001 && d.output.w_radps == 0.0,
+            "{mode:?}: {d:?}"
+        );
+    }
 }

@@ -547,21 +547,29 @@ fn the_monitor_does_not_let_a_spinning_top_box_jackal_roll() {
 /// μ 3.1): the unmonitored Husky survives (max tilt 18.7°), but brake mode
 /// cut the turn, the nose swung downhill, a jolt pitched the chassis over
 /// its front axle and the crawling stop let it go over (77° at 9.56 s).
-/// Driving the wheels under the CG (`Reason::DriveUnderCg`) holds it. Two
-/// 12.6-s trials.
+/// Driving the wheels under the CG (`Reason::DriveUnderCg`) held it. Two
+/// 12.6-s trials, started as they were then (the 2 mm drop). Since the
+/// monitors believe their calibrated bounds, brake mode holds this trial
+/// still from the start (0.06 m, every tick intervening) and limit drives
+/// it 8.5 m: the state this was written for is no longer reached, and what
+/// the test still holds is that neither mode rolls it or lets it pitch.
 #[test]
 fn the_brake_does_not_pitch_a_husky_over_after_cutting_a_turn_on_40_degrees() {
     let four = PAPER.replace("rotations = 3.0 ", "rotations = 4.0 ");
     assert_ne!(four, PAPER, "paper-40deg.toml changed; update this test");
-    let s = Scenario::parse("paper-40deg", &four).unwrap();
+    let mut s = Scenario::parse("paper-40deg", &four).unwrap();
+    s.set_down = rollguard_sim::trial::SetDown::Drop;
     let t = s.trial_by_index(75).unwrap();
     for mode in [MonitorChoice::Brake, MonitorChoice::Limit] {
         let r = run_trial(&spec_for(&s, t, mode, false)).unwrap();
         println!(
-            "trial 75 {}: rolled {}, max tilt {:.1} deg",
+            "trial 75 {}: rolled {}, max tilt {:.1} deg, {:.2} m, {:.2} s, intervening {:.3}",
             mode.as_str(),
             r.rolled,
-            r.max_tilt_deg
+            r.max_tilt_deg,
+            r.distance_m,
+            r.sim_time_s,
+            r.intervention_fraction
         );
         assert!(!r.rolled, "trial 75 rolled in {} mode", mode.as_str());
         assert!(
