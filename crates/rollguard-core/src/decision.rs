@@ -124,10 +124,10 @@ pub enum Reason {
     /// The slope is too steep for the terrain friction to guarantee a stop.
     CannotStopOnSlope,
     /// Braking, however gently, would pitch the vehicle further over its
-    /// leading axle (even holding speed, at the measured heading, loads that
-    /// end past ρ_max: the chassis is pitching over it, or the slope is that
-    /// steep), and the command asks for more speed the same way: the speed
-    /// rises toward the
+    /// leading axle (even holding speed loads that end past ρ_max at some
+    /// heading the vehicle may turn to before the next decision: the chassis
+    /// is pitching over it, or the slope is that steep), and the command
+    /// asks for more speed the same way: the speed rises toward the
     /// command at the end-safe acceleration, with no turn, to bring the
     /// wheels back under the centre of gravity.
     DriveUnderCg,

@@ -665,17 +665,6 @@ impl<M: MotionModel> Monitor<M> {
             ca,
             self.settings.rho_max,
             start,
-        )
-        .holding_at(
-            &self.index,
-            // At the measured heading, with the pitch rate's loads: does
-            // holding speed itself load an end past the limit?
-            Interval {
-                lo: G_MPS2 * sa * cos(heading) - tilt_load.rear,
-                hi: G_MPS2 * sa * cos(heading) + tilt_load.front,
-            },
-            ca,
-            self.settings.rho_max,
         );
         let mut scene = Scene {
             ramps,

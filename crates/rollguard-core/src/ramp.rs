@@ -122,9 +122,9 @@ pub(crate) struct Ramps {
     /// the former by scaling both down.
     wheel_speed_max_mps: f64,
     controller_half_track_m: f64,
-    /// Whether holding speed loads (the front, the rear) past ρ_max itself:
-    /// the premise of [`Ramps::drive_under_cg`]. From the pull over the
-    /// swept headings unless [`Ramps::holding_at`] gave the state's own.
+    /// Whether holding speed loads (the front, the rear) past ρ_max itself
+    /// at some heading the ramp may sweep: the premise of
+    /// [`Ramps::drive_under_cg`].
     hold_overloads: (bool, bool),
     /// Where this tick's ramps start.
     start: RampStart,
@@ -162,24 +162,6 @@ impl Ramps {
                 * platform.geometry.track_m
                 * platform.kinematics.controller_track_multiplier,
             start,
-        }
-    }
-
-    /// The same rates, with whether holding speed overloads an end judged
-    /// at `longitudinal_gravity_mps2`, the pull at the state's own heading
-    /// (its `hi` for the front, `lo` for the rear), rather than over every
-    /// heading the ramp may sweep: the speed-up answers a chassis already
-    /// going over, not one that might turn toward the fall line.
-    pub fn holding_at(
-        self,
-        index: &RolloverIndex,
-        longitudinal_gravity_mps2: Interval,
-        cos_slope: f64,
-        rho_max: f64,
-    ) -> Self {
-        Self {
-            hold_overloads: hold_overloads(index, rho_max, longitudinal_gravity_mps2, cos_slope),
-            ..self
         }
     }
 
@@ -252,11 +234,12 @@ impl Ramps {
             return None;
         };
         let faster_same_way = cmd_v_mps * v > 0.0 && cmd_v_mps.abs() > v.abs();
-        // Only where holding speed itself loads the leading end past ρ_max:
-        // where it is merely past the ramps' aim, the speed-up would add
-        // speed toward that end that must later be braked off at a rate
-        // the end cannot take (a Jackal creeping at 1 mm/s on 41.9°, front
-        // 0.76 standing: driven downhill instead of held).
+        // Only where holding speed itself loads the leading end past ρ_max
+        // (at a heading the ramp may sweep): where it is merely past the
+        // ramps' 0.9·ρ_max aim, the speed-up would add speed toward that
+        // end that must later be braked off at a rate the end cannot take
+        // (a Jackal creeping at 1 mm/s on 41.9°, front 0.76 standing:
+        // driven downhill instead of held).
         if brake_room > 0.0 || speed_up <= 0.0 || !faster_same_way || !overloaded {
             return None;
         }
@@ -433,21 +416,11 @@ mod tests {
         assert_eq!(r.drive_under_cg(1.0), None);
         // On 50° (front 0.878 holding speed, worked above) it still is.
         assert!(husky_ramps(50.0, true, 0.6).drive_under_cg(1.0).is_some());
-        // Judged at the state's own heading, 60° off the fall line (pull
-        // g·sin50·cos60 = 3.7562, front 0.439), the sweep toward the fall
-        // line no longer makes it one.
-        let p = crate::presets::husky();
-        let index = crate::rollover::RolloverIndex::new(&p, crate::rollover::IndexForm::PerSide);
-        let a = 50f64.to_radians();
-        let now = crate::math::G_MPS2 * libm::sin(a) * 0.5;
-        let r = husky_ramps(50.0, true, 0.6).holding_at(
-            &index,
-            Interval::point(now),
-            libm::cos(a),
-            0.8,
-        );
-        assert!(r.decel_mps2 < 0.0);
-        assert_eq!(r.drive_under_cg(1.0), None);
+        // Reversing, the rear likewise: 45° facing uphill, backing down.
+        assert_eq!(husky_ramps(45.0, false, -0.6).drive_under_cg(-1.0), None);
+        assert!(husky_ramps(50.0, false, -0.6)
+            .drive_under_cg(-1.0)
+            .is_some());
     }
 
     /// Regression (paper-40deg with a 0.15 s actuation delay, trial 37,

@@ -983,8 +983,9 @@ fn no_speed_up_where_friction_cannot_guarantee_a_stop() {
 /// fail, the heading may swing to the fall line, front index 0.87 there),
 /// though holding still keeps its front at 0.76 < 0.8: the speed-up's
 /// premise, that even holding speed loads the leading end past the limit,
-/// was tested at the ramps' 0.72 aim over the swept headings. It is now
-/// tested at ρ_max at the measured heading: the output is the stop.
+/// was tested at the ramps' 0.72 aim. It is now tested at ρ_max (over the
+/// same headings the ramp may sweep, here within a few degrees of its own,
+/// since it barely turns): the output is the stop.
 #[test]
 fn a_creeping_vehicle_within_its_limit_is_stopped_not_sped_up() {
     for mode in [Mode::Brake, Mode::Limit] {
