@@ -989,14 +989,7 @@ fn no_speed_up_where_friction_cannot_guarantee_a_stop() {
 #[test]
 fn a_creeping_vehicle_within_its_limit_is_stopped_not_sped_up() {
     for mode in [Mode::Brake, Mode::Limit] {
-        let mut m = Monitor::new(
-            presets::jackal(),
-            Settings {
-                mode,
-                ..Settings::default()
-            },
-        )
-        .unwrap();
+        let mut m = jackal(mode);
         let d = m.step(
             0.0,
             &state(41.914, -28.8, 0.001, 0.02, 0.0),

@@ -498,13 +498,12 @@ pub fn run_trial(spec: &TrialSpec) -> Result<TrialResult, TrialError> {
         let target = spec.physics.slope_rad;
         let rate = crate::simcheck::STATIC_TILT_TO_START_DEG_PER_S.to_radians() * dt;
         let mut slope = 0.0f64;
-        let mut k = 0u64;
         while slope < target {
             slope = (slope + rate).min(target);
             plant.world.set_slope(slope);
             plant.hold_step();
-            k += 1;
-            if k % steps_per_tick == 0 {
+            // (the steps so far are all the tilt's)
+            if plant.physics_steps % steps_per_tick == 0 {
                 plant.sensors.sample(&plant.world, &plant.drive);
             }
         }
