@@ -543,6 +543,7 @@ impl<M: MotionModel> Monitor<M> {
                     &self.index,
                     &self.platform,
                     Interval::point(0.0),
+                    (0.0, 0.0),
                     1.0,
                     self.settings.rho_max,
                     RampStart::new(0.0, None, period),
@@ -658,10 +659,8 @@ impl<M: MotionModel> Monitor<M> {
         let ramps = Ramps::new(
             &self.index,
             &self.platform,
-            Interval {
-                lo: pull.lo - tilt_load.rear,
-                hi: pull.hi + tilt_load.front,
-            },
+            pull,
+            (tilt_load.front, tilt_load.rear),
             ca,
             self.settings.rho_max,
             start,

@@ -93,6 +93,30 @@ fn hold_overloads(
     (front_lo > 0.0, rear_hi < 0.0)
 }
 
+/// The premise of [`Ramps::drive_under_cg`] for (the front, the rear):
+/// holding speed with the pitch rate's loads (`pull_with_pitch_mps2`)
+/// loads that end past `rho_max`, but holding still on the slope alone
+/// (`gravity_pull_mps2`, no pitch rate) does not. The overload is then the
+/// chassis' own rotation toward that end, which driving the wheels under
+/// the centre of gravity arrests. Where the slope alone overloads the end
+/// (a payload's worst-case CG read past the limit standing still), no
+/// speed keeps it under: every speed-up must later be braked off, and a
+/// noisy odometry reading at rest would start one (field trial 2081, a
+/// top-box Jackal on 22.9 deg, front 1.20 standing: sped up on +0.02 m/s of
+/// noise, then braked at 20 m/s^2 and pitched over). There the gentle stop
+/// is the answer.
+fn pitch_overloads(
+    index: &RolloverIndex,
+    rho_max: f64,
+    gravity_pull_mps2: Interval,
+    pull_with_pitch_mps2: Interval,
+    cos_slope: f64,
+) -> (bool, bool) {
+    let moving = hold_overloads(index, rho_max, pull_with_pitch_mps2, cos_slope);
+    let standing = hold_overloads(index, rho_max, gravity_pull_mps2, cos_slope);
+    (moving.0 && !standing.0, moving.1 && !standing.1)
+}
+
 /// `x` clamped into the span from 0 to `bound` (either sign).
 pub fn clamp_toward_zero(x: f64, bound: f64) -> f64 {
     if bound >= 0.0 {
@@ -122,10 +146,11 @@ pub(crate) struct Ramps {
     /// the former by scaling both down.
     wheel_speed_max_mps: f64,
     controller_half_track_m: f64,
-    /// Whether holding speed loads (the front, the rear) past ρ_max itself
-    /// at some heading the ramp may sweep: the premise of
-    /// [`Ramps::drive_under_cg`].
-    hold_overloads: (bool, bool),
+    /// Whether, at some heading the ramp may sweep, holding speed loads
+    /// (the front, the rear) past ρ_max itself through the chassis' pitch
+    /// rate, the slope alone not: the premise of [`Ramps::drive_under_cg`]
+    /// (`pitch_overloads`).
+    pitch_overloads: (bool, bool),
     /// Where this tick's ramps start.
     start: RampStart,
 }
@@ -133,25 +158,32 @@ pub(crate) struct Ramps {
 impl Ramps {
     /// The ramps for `platform` with `index` on a slope with
     /// `cos_slope`, the downhill pull along the body (g·sin α·cos δ) within
-    /// `longitudinal_gravity_mps2` over the headings the vehicle can sweep
-    /// while the ramp runs, under the limit `rho_max`, starting at `start`.
-    /// The deceleration is limited at the pull's largest value (the front
-    /// loaded most), the acceleration at its smallest.
+    /// `gravity_pull_mps2` over the headings the vehicle can sweep while
+    /// the ramp runs, and the chassis' pitch rate read as more pull toward
+    /// the end it loads, `pitch_load_mps2` = (toward the front, toward the
+    /// rear), each ≥ 0; under the limit `rho_max`, starting at `start`.
+    /// The deceleration is limited at the largest pull (the front loaded
+    /// most), the acceleration at the smallest.
     pub fn new(
         index: &RolloverIndex,
         platform: &Platform,
-        longitudinal_gravity_mps2: Interval,
+        gravity_pull_mps2: Interval,
+        pitch_load_mps2: (f64, f64),
         cos_slope: f64,
         rho_max: f64,
         start: RampStart,
     ) -> Self {
+        let pull = Interval {
+            lo: gravity_pull_mps2.lo - pitch_load_mps2.1,
+            hi: gravity_pull_mps2.hi + pitch_load_mps2.0,
+        };
         let rho = END_RAMP_FRACTION * rho_max;
-        let (lo, _) = index.end_accel_limits_mps2(rho, longitudinal_gravity_mps2.hi, cos_slope);
-        let (_, hi) = index.end_accel_limits_mps2(rho, longitudinal_gravity_mps2.lo, cos_slope);
+        let (lo, _) = index.end_accel_limits_mps2(rho, pull.hi, cos_slope);
+        let (_, hi) = index.end_accel_limits_mps2(rho, pull.lo, cos_slope);
         let limits = &platform.limits;
         let a = limits.accel_max_mps2;
         Self {
-            hold_overloads: hold_overloads(index, rho_max, longitudinal_gravity_mps2, cos_slope),
+            pitch_overloads: pitch_overloads(index, rho_max, gravity_pull_mps2, pull, cos_slope),
             decel_mps2: (-lo).min(a),
             accel_mps2: hi.min(a),
             accel_max_mps2: a,
@@ -211,11 +243,11 @@ impl Ramps {
         }
     }
 
-    /// Where the end index needs the speed to rise — moving forward, even
-    /// holding speed loads the front past the ramps' aim (the chassis
-    /// pitching over its front axle reads as a steeper slope), and likewise
-    /// reversing for the rear — and the command asks for more speed the same
-    /// way: one step toward the command's speed at the end-safe acceleration
+    /// Where the end index needs the speed to rise — moving forward, the
+    /// chassis pitching over its front axle (its pitch rate reads as a
+    /// steeper slope) loads the front past ρ_max even holding speed, which
+    /// the slope alone would not, and likewise reversing for the rear — and
+    /// the command asks for more speed the same way: one step toward the command's speed at the end-safe acceleration
     /// (the acceleration loads the other end), no turn. This drives the
     /// wheels under the centre of gravity where braking, however slowly,
     /// would pitch the vehicle further over. `None` elsewhere (then the
@@ -227,19 +259,20 @@ impl Ramps {
         // speeding up in its direction; both already capped at the
         // platform's acceleration limit by `Ramps::new`)
         let (brake_room, speed_up, overloaded) = if v > 0.0 {
-            (self.decel_mps2, self.accel_mps2, self.hold_overloads.0)
+            (self.decel_mps2, self.accel_mps2, self.pitch_overloads.0)
         } else if v < 0.0 {
-            (self.accel_mps2, self.decel_mps2, self.hold_overloads.1)
+            (self.accel_mps2, self.decel_mps2, self.pitch_overloads.1)
         } else {
             return None;
         };
         let faster_same_way = cmd_v_mps * v > 0.0 && cmd_v_mps.abs() > v.abs();
         // Only where holding speed itself loads the leading end past ρ_max
-        // (at a heading the ramp may sweep): where it is merely past the
-        // ramps' 0.9·ρ_max aim, the speed-up would add speed toward that
-        // end that must later be braked off at a rate the end cannot take
-        // (a Jackal creeping at 1 mm/s on 41.9°, front 0.76 standing:
-        // driven downhill instead of held).
+        // (at a heading the ramp may sweep) and the pitch rate is why
+        // (`pitch_overloads`): where it is merely past the ramps' 0.9·ρ_max
+        // aim, the speed-up would add speed toward that end that must later
+        // be braked off at a rate the end cannot take (a Jackal creeping at
+        // 1 mm/s on 41.9°, front 0.76 standing: driven downhill instead of
+        // held); where the slope alone overloads it, no speed helps.
         if brake_room > 0.0 || speed_up <= 0.0 || !faster_same_way || !overloaded {
             return None;
         }
@@ -354,8 +387,14 @@ mod tests {
     }
 
     /// The stock Husky's ramps on `slope_deg`, facing downhill
-    /// (`downhill` true) or uphill, from `v_mps` with one 20-ms step.
-    fn husky_ramps(slope_deg: f64, downhill: bool, v_mps: f64) -> Ramps {
+    /// (`downhill` true) or uphill, from `v_mps` with one 20-ms step, with
+    /// the pitch rate's loads (toward the front, the rear), m/s².
+    fn husky_ramps_pitching(
+        slope_deg: f64,
+        downhill: bool,
+        v_mps: f64,
+        pitch_load_mps2: (f64, f64),
+    ) -> Ramps {
         let p = crate::presets::husky();
         let a = slope_deg.to_radians();
         let along = if downhill { 1.0 } else { -1.0 };
@@ -363,6 +402,7 @@ mod tests {
             &crate::rollover::RolloverIndex::new(&p, crate::rollover::IndexForm::PerSide),
             &p,
             Interval::point(along * crate::math::G_MPS2 * libm::sin(a)),
+            pitch_load_mps2,
             libm::cos(a),
             0.8,
             RampStart::new(v_mps, None, 0.02),
@@ -370,15 +410,18 @@ mod tests {
     }
 
     #[test]
-    fn where_holding_speed_pitches_the_front_over_the_speed_rises_toward_a_faster_command() {
+    fn where_pitching_over_loads_the_front_past_the_limit_the_speed_rises_toward_a_faster_command()
+    {
         // Husky, front gain h/(wheelbase/2) = 0.1888/0.256 = 0.7375; the
-        // ramps aim at 0.9·0.8 = 0.72. On 50° facing downhill the front
-        // index at a_x = 0 needs the pull g·sin50 = 7.5124 m/s² below
-        // 0.72·g·cos50/0.7375 = 6.1541: the end-safe deceleration is
-        // 6.1541 − 7.5124 = −1.358 m/s² (it needs a_x ≥ +1.358), the rear
-        // allows 6.1541 + 7.5124, capped at the 3 m/s² limit. One step
-        // toward a 1.0 m/s command from 0.6: 0.6 + 3·0.02 = 0.66, no turn.
-        let r = husky_ramps(50.0, true, 0.6);
+        // ramps aim at 0.9·0.8 = 0.72. On 45° facing downhill the slope
+        // pulls g·sin45 = 6.9344 m/s², and the chassis pitching over its
+        // front reads as 1.0 m/s² more: 7.9344. The aim allows
+        // 0.72·g·cos45/0.7375 = 6.7698, so the end-safe deceleration is
+        // 6.7698 − 7.9344 = −1.1646 m/s²; the limit allows 7.5220, so holding
+        // speed is past it (the slope alone is not). The rear allows
+        // 6.7698 + 6.9344, capped at the 3 m/s² limit. One step toward a
+        // 1.0 m/s command from 0.6: 0.6 + 3·0.02 = 0.66, no turn.
+        let r = husky_ramps_pitching(45.0, true, 0.6, (1.0, 0.0));
         let crawl = r.stop_rate_mps2(0.6).unwrap();
         assert!(
             (crawl - 0.15).abs() < 1e-12,
@@ -396,10 +439,16 @@ mod tests {
             assert_eq!(r.drive_under_cg(cmd), None, "cmd {cmd}");
         }
         // Standing still it does not start driving.
-        assert_eq!(husky_ramps(50.0, true, 0.0).drive_under_cg(1.0), None);
+        assert_eq!(
+            husky_ramps_pitching(45.0, true, 0.0, (1.0, 0.0)).drive_under_cg(1.0),
+            None
+        );
         // On 40° braking is still end-safe: 0.72·g·cos40/0.7375 = 7.334 >
-        // g·sin40 = 6.3035, a 1.03 m/s² stop.
-        assert_eq!(husky_ramps(40.0, true, 0.6).drive_under_cg(1.0), None);
+        // g·sin40 + 1.0 = 7.3035, a 0.03 m/s² stop.
+        assert_eq!(
+            husky_ramps_pitching(40.0, true, 0.6, (1.0, 0.0)).drive_under_cg(1.0),
+            None
+        );
     }
 
     /// Regression: the speed-up's premise is that holding speed loads the
@@ -407,20 +456,53 @@ mod tests {
     #[test]
     fn a_speed_up_only_where_holding_speed_loads_the_leading_end_past_the_limit() {
         // Husky on 45° facing downhill: the pull g·sin45 = 6.9344 m/s² is
-        // past the aim's 0.72·g·cos45/0.7375 = 6.7698 (the end-safe
-        // deceleration is −0.165 m/s²) but under the limit's
-        // 0.8·g·cos45/0.7375 = 7.5220: holding speed keeps the front at
-        // 0.7375·6.9344/(g·cos45) = 0.7375. The stop, not the speed-up.
-        let r = husky_ramps(45.0, true, 0.6);
-        assert!(r.decel_mps2 < 0.0, "{}", r.decel_mps2);
-        assert_eq!(r.drive_under_cg(1.0), None);
-        // On 50° (front 0.878 holding speed, worked above) it still is.
-        assert!(husky_ramps(50.0, true, 0.6).drive_under_cg(1.0).is_some());
+        // past the aim's 6.7698 (the end-safe deceleration is −0.165 m/s²)
+        // but under the limit's 0.8·g·cos45/0.7375 = 7.5220: holding speed
+        // keeps the front at 0.7375·6.9344/(g·cos45) = 0.7375. With a
+        // pitch rate's 0.5 m/s² it is still under (7.4344); the stop, not
+        // the speed-up.
+        for load in [0.0, 0.5] {
+            let r = husky_ramps_pitching(45.0, true, 0.6, (load, 0.0));
+            assert!(r.decel_mps2 < 0.0, "{}", r.decel_mps2);
+            assert_eq!(r.drive_under_cg(1.0), None, "load {load}");
+        }
+        // 0.6 m/s² takes it past (7.5344).
+        assert!(husky_ramps_pitching(45.0, true, 0.6, (0.6, 0.0))
+            .drive_under_cg(1.0)
+            .is_some());
         // Reversing, the rear likewise: 45° facing uphill, backing down.
-        assert_eq!(husky_ramps(45.0, false, -0.6).drive_under_cg(-1.0), None);
-        assert!(husky_ramps(50.0, false, -0.6)
+        assert_eq!(
+            husky_ramps_pitching(45.0, false, -0.6, (0.0, 0.5)).drive_under_cg(-1.0),
+            None
+        );
+        assert!(husky_ramps_pitching(45.0, false, -0.6, (0.0, 0.6))
             .drive_under_cg(-1.0)
             .is_some());
+    }
+
+    /// Regression (field trial 2081, limit mode: a top-box Jackal on 22.9°
+    /// whose worst-case CG reads a front index of 1.20 standing): where the
+    /// slope alone loads the leading end past ρ_max, no speed keeps it
+    /// under, and a speed-up started on odometry noise at rest was braked
+    /// off at the platform's 20 m/s² and pitched the vehicle over.
+    #[test]
+    fn no_speed_up_where_the_slope_alone_loads_the_leading_end_past_the_limit() {
+        // Husky on 50° facing downhill: 0.7375·g·sin50/(g·cos50) = 0.879
+        // standing, past 0.8. Neither creeping nor pitching gets a speed-up.
+        for (v, load) in [(0.02, 0.0), (0.6, 0.0), (0.6, 1.0)] {
+            let r = husky_ramps_pitching(50.0, true, v, (load, 0.0));
+            assert!(r.decel_mps2 < 0.0);
+            assert_eq!(r.drive_under_cg(1.0), None, "v {v} load {load}");
+            // The stop crawls at 0.1·1.5 m/s² instead.
+            let stop = r.stop();
+            assert!(
+                (stop.v_mps - (v - 0.15 * 0.02)).abs() < 1e-12,
+                "{stop:?} from {v}"
+            );
+        }
+        // The rear likewise, backing down 50°.
+        let r = husky_ramps_pitching(50.0, false, -0.6, (0.0, 1.0));
+        assert_eq!(r.drive_under_cg(-1.0), None);
     }
 
     /// Regression (paper-40deg with a 0.15 s actuation delay, trial 37,
@@ -431,12 +513,14 @@ mod tests {
     #[test]
     fn a_speed_up_recovery_never_asks_for_less_than_the_previous_output() {
         let p = crate::presets::husky();
-        let a = 50f64.to_radians();
-        // Measured 0.01 m/s, previous output 0.07 m/s, 20 ms ago.
+        let a = 45f64.to_radians();
+        // Measured 0.01 m/s, previous output 0.07 m/s, 20 ms ago; the
+        // chassis pitching over (1.0 m/s² toward the front, as above).
         let r = Ramps::new(
             &crate::rollover::RolloverIndex::new(&p, crate::rollover::IndexForm::PerSide),
             &p,
             Interval::point(crate::math::G_MPS2 * libm::sin(a)),
+            (1.0, 0.0),
             libm::cos(a),
             0.8,
             RampStart::new(0.01, Some((0.02, 0.07)), 0.02),
@@ -455,10 +539,11 @@ mod tests {
 
     #[test]
     fn reversing_downhill_the_rear_is_recovered_the_same_way() {
-        // Facing uphill on 50°, backing down at 0.6 m/s: the rear's end-safe
-        // a_x is 6.1541 − 7.5124 = −1.358 m/s² at most (it needs the reverse
+        // Facing uphill on 45°, backing down at 0.6 m/s with the chassis
+        // pitching over its rear (1.0 m/s²): the rear's end-safe a_x is
+        // 6.7698 − 7.9344 = −1.1646 m/s² at most (it needs the reverse
         // speed to grow), the mirror of the forward case.
-        let r = husky_ramps(50.0, false, -0.6);
+        let r = husky_ramps_pitching(45.0, false, -0.6, (0.0, 1.0));
         let up = r.drive_under_cg(-1.0).unwrap();
         assert!(
             (up.v_mps + 0.66).abs() < 1e-12 && up.w_radps == 0.0,

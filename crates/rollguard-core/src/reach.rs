@@ -415,6 +415,7 @@ mod tests {
                 &index,
                 &p,
                 Interval::point(pull),
+                (0.0, 0.0),
                 libm::cos(a),
                 0.8,
                 crate::ramp::RampStart::new(0.0, None, 0.02),

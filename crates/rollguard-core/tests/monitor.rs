@@ -600,16 +600,23 @@ fn husky_on_grip(mode: Mode, mu: f64) -> Monitor {
 /// Regression (paper-40deg at four rotations, trial 75, brake mode; the
 /// unmonitored run survived): the brake cut a 2 rad/s turn on 40°, the nose
 /// swung downhill and a jolt pitched the chassis over its front axle. The
-/// IMU then read 50° facing downhill, where even holding speed loads the
-/// front past the limit, and the stop crawled at 0.1·1.5 m/s² while the
-/// chassis went on over (77° at 9.56 s). Braking cannot help there; speeding
-/// up toward the command can (the wheels run back under the CG): the
-/// monitor now outputs that, with its own reason, in brake and limit mode.
+/// IMU then read the chassis pitching on over, where even holding speed
+/// loads the front past the limit, and the stop crawled at 0.1·1.5 m/s²
+/// while the chassis went on over (77° at 9.56 s). Braking cannot help
+/// there; speeding up toward the command can (the wheels run back under
+/// the CG): the monitor now outputs that, with its own reason, in brake and
+/// limit mode.
 #[test]
 fn a_husky_pitching_over_its_front_axle_is_driven_under_its_cg_not_braked() {
     for mode in [Mode::Brake, Mode::Limit] {
+        // 45° facing downhill holds the front at 0.7375 standing, under
+        // ρ_max = 0.8; a 0.8 rad/s pitch rate nose-down takes it past.
+        let pitching = |m: &mut Monitor| {
+            m.observe_angular_velocity(0.0, [0.0, 0.8, 0.0]).unwrap();
+        };
         let mut m = husky_on_grip(mode, 1.5);
-        let s = state(50.0, 0.0, 0.6, 0.0, 0.0);
+        pitching(&mut m);
+        let s = state(45.0, 0.0, 0.6, 0.0, 0.0);
         let d = m.step(0.0, &s, Twist::new(1.0, 2.0));
         // One 20-ms step at the 3 m/s² limit (the rear allows more):
         // 0.6 + 0.06, no turn (ramp.rs works the numbers).
@@ -619,6 +626,7 @@ fn a_husky_pitching_over_its_front_axle_is_driven_under_its_cg_not_braked() {
         assert_eq!(d.output.w_radps, 0.0);
         // Asked to stop, it stops (at the crawl: nothing better is allowed).
         let mut m = husky_on_grip(mode, 1.5);
+        pitching(&mut m);
         let d = m.step(0.0, &s, Twist::ZERO);
         assert_ne!(d.reason, Reason::DriveUnderCg);
         assert!(
@@ -626,6 +634,45 @@ fn a_husky_pitching_over_its_front_axle_is_driven_under_its_cg_not_braked() {
             "{:?}",
             d.output
         );
+        // Not pitching, the same state needs no recovery: the slope alone
+        // is within the limit (the check passes the speed-up as it is, or
+        // ramps a stop).
+        let mut m = husky_on_grip(mode, 1.5);
+        let d = m.step(0.0, &s, Twist::new(1.0, 2.0));
+        assert_ne!(d.reason, Reason::DriveUnderCg, "{mode:?}: {d:?}");
+    }
+}
+
+/// Regression (field-300 trial 2081, limit mode: the monitor rolled a
+/// vehicle the unmonitored run also rolled, but by its own doing). A
+/// top-box Jackal standing on 22.9°, 20.8° off the fall line: its
+/// worst-case CG reads a front index past ρ_max at rest, and odometry read
+/// +0.02 m/s of noise. The monitor sped it up toward the autonomy's
+/// 1.16 m/s (0.13, then 0.24 m/s), then braked that off at the platform's
+/// 20 m/s² and pitched it over its front. Where the slope alone loads an
+/// end past the limit no speed keeps it under: standing, the vehicle is
+/// held, in both modes.
+#[test]
+fn a_vehicle_standing_past_its_limit_on_the_slope_alone_is_never_sped_up() {
+    for mode in [Mode::Brake, Mode::Limit] {
+        let mut m = top_box(mode);
+        let at = |v: f64, t: f64| state(22.920702, -20.828953, v, -0.05, t);
+        let cmd = Twist::new(1.16, 0.0);
+        let mut prev = 0.02;
+        for (k, v) in [0.02, 0.03, -0.01, 0.02].into_iter().enumerate() {
+            let t = 0.02 * k as f64;
+            let d = m.step(t, &at(v, t), cmd);
+            assert!(
+                d.index_now > 0.8,
+                "the premise: past the limit standing {d:?}"
+            );
+            assert_ne!(d.reason, Reason::DriveUnderCg, "{mode:?} tick {k}: {d:?}");
+            assert!(
+                d.output.v_mps <= prev && d.output.v_mps >= 0.0,
+                "{mode:?} tick {k}: {d:?}"
+            );
+            prev = d.output.v_mps;
+        }
     }
 }
 

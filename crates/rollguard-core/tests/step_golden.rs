@@ -245,6 +245,9 @@ fn random_episodes(corpus: &mut Corpus) {
         let mut w = value(&mut rng, l.w_max_radps);
         let mut cmd = Twist::new(value(&mut rng, l.v_max_mps), value(&mut rng, l.w_max_radps));
         let mut t = rng.range(0.0, 100.0);
+        // The gyro's roll and pitch rates draw from a stream of their own,
+        // so the rest of each episode is what it was before they were fed.
+        let mut gyro_rng = Rng(0x6E70_0000_0000 ^ e as u64);
         let mut decisions = Vec::with_capacity(TICKS);
         for _ in 0..TICKS {
             // Either hold still (holds and the release cap act) or move on.
@@ -274,6 +277,15 @@ fn random_episodes(corpus: &mut Corpus) {
                     + rng.range(-2.0, 2.0);
                 m.observe_specific_force(t, [0.0, lateral, 9.0])
                     .expect("a plausible specific force");
+            }
+            if gyro_rng.chance(0.3) {
+                // The chassis rocking: roll and pitch rates up to 1 rad/s
+                // (a braked Husky pitching onto its front wheels reads about
+                // 1), the yaw rate the odometry's (so only the tilt loads
+                // are new).
+                let (p, q) = (gyro_rng.range(-1.0, 1.0), gyro_rng.range(-1.0, 1.0));
+                m.observe_angular_velocity(t, [p, q, w])
+                    .expect("a plausible angular velocity");
             }
             t += if rng.chance(0.9) {
                 0.02

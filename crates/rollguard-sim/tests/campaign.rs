@@ -613,3 +613,31 @@ fn a_vehicle_tilted_onto_the_slope_stands_where_the_drop_tips_it() {
     let limit = run(&s, MonitorChoice::Limit);
     assert!(!limit.rolled && limit.max_tilt_deg < 2.0, "{limit:?}");
 }
+
+/// Regression (README "The largest campaign so far", the tilted rerun at
+/// 088a3bc): field-300 trial 2081, a top-box Jackal standing on 22.9°,
+/// 20.8° off the fall line, asked for 1.16 m/s; the unmonitored run rolls
+/// at 0.88 s. The limit monitor, whose worst-case CG reads the front past
+/// ρ_max standing, sped the vehicle up on +0.02 m/s of odometry noise
+/// (0.13, 0.24 m/s), then stopped it at the Jackal's 20 m/s² and pitched it
+/// over its front at 1.56 s. A speed-up now needs the chassis' pitch rate
+/// to be what loads the end past the limit, never the slope alone: the
+/// vehicle is held, in both modes.
+#[test]
+fn a_vehicle_standing_past_its_believed_limit_is_held_not_sped_up_on_odometry_noise() {
+    let text = include_str!("../../../scenarios/field.toml").replace(
+        "trials = 30          # per platform",
+        "trials = 300         # per platform",
+    );
+    let mut s = Scenario::parse("field-300.toml", &text).unwrap();
+    assert_eq!(s.trials.len(), 2100, "field.toml changed; update this test");
+    s.trials.retain(|t| t.index == 2081);
+    assert_eq!(s.trials[0].platform_name, "jackal-top-box");
+    let run = |mode| run_trial(&spec_for(&s, &s.trials[0], mode, false)).unwrap();
+    let off = run(MonitorChoice::Off);
+    assert!(off.roll_time_s.is_some_and(|t| t < 1.5), "{off:?}");
+    for mode in [MonitorChoice::Brake, MonitorChoice::Limit] {
+        let r = run(mode);
+        assert!(!r.rolled && r.max_tilt_deg < 2.0, "{mode:?}: {r:?}");
+    }
+}
