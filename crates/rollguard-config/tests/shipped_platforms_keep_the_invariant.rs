@@ -36,6 +36,8 @@ proptest! {
         rate_limited in any::<bool>(),
         ticks in proptest::collection::vec((-1.0..1.0f64, -1.0..1.0f64), 1..6),
         gyro in proptest::option::of((-1.5..1.5f64, -1.5..1.5f64, -1.5..1.5f64)),
+        // The readings' age, s (the platform may have moved since).
+        age_s in prop_oneof![Just(0.0), 0.0..0.08f64],
     ) {
         let (name, _) = BUILTIN_PLATFORMS[which];
         let p = load_platform(name).map_err(|e| TestCaseError::fail(format!("{name}: {e}")))?.platform;
@@ -50,7 +52,7 @@ proptest! {
         let state = |t: f64| MeasuredState {
             twist: Twist::new(measured.0 * l.v_max_mps, measured.1 * l.w_max_radps),
             attitude: Attitude::new(slope_deg.to_radians(), heading_deg.to_radians()),
-            stamp_s: t,
+            stamp_s: t - age_s,
         };
         let mut previous: Option<Twist> = None;
         for (k, &(cv, cw)) in ticks.iter().enumerate() {
@@ -62,10 +64,12 @@ proptest! {
                     .map_err(|e| TestCaseError::fail(format!("{name}: {e:?}")))?;
             }
             let recoverable = m.is_recoverable(t, &s);
+            // Judged as the step judged it, before it records its output.
+            let before = m.clone();
             let d = m.step(t, &s, cmd);
             let o = d.output;
             if recoverable {
-                let a = m.assess_command(&s, o);
+                let a = before.assess_command(t, &s, o);
                 prop_assert!(a.ok, "{name}: output {o:?} of {cmd:?} peaks at {} ({:?})", a.peak_index, d.reason);
             }
             // Never outruns or reverses: the turn between zero and the

@@ -455,10 +455,11 @@ impl<M: MotionModel> Monitor<M> {
         self.memory.last_output = Some((at, output));
     }
 
-    /// Checks `command` from `state` without changing the monitor.
-    pub fn assess_command(&self, state: &MeasuredState, command: Twist) -> Assessment {
-        // The command's tube does not depend on where the ramps start.
-        let scene = self.scene(state.stamp_s, state);
+    /// Checks `command` from `state` at `now_s` without changing the
+    /// monitor (the tubes start from every speed the platform can be doing
+    /// since the reading: `Scene::faster_v_mps`).
+    pub fn assess_command(&self, now_s: f64, state: &MeasuredState, command: Twist) -> Assessment {
+        let scene = self.scene(now_s, state);
         let r = self.command_tube(&scene, state.twist, command);
         Assessment {
             ok: r.ok(self.settings.rho_max),
@@ -510,11 +511,24 @@ impl<M: MotionModel> Monitor<M> {
         let start = match self.memory.last_output {
             Some((t, out)) => {
                 let elapsed = now_s - t;
+                // What the platform can have gained since the reading (its
+                // stamp, where finite) in the previous output's direction.
+                let age_s = now_s - state.stamp_s;
+                let gained = if age_s.is_finite() && age_s > 0.0 {
+                    l.accel_max_mps2 * age_s * out.v_mps.signum()
+                } else {
+                    0.0
+                };
                 RampStart {
                     measured_v_mps: f64::NAN,
                     period_s: period,
                     v_mps: if usable {
                         clamp_toward_zero(v_meas, out.v_mps)
+                    } else {
+                        out.v_mps
+                    },
+                    stop_from_mps: if usable {
+                        clamp_toward_zero(v_meas + gained, out.v_mps)
                     } else {
                         out.v_mps
                     },
@@ -529,6 +543,7 @@ impl<M: MotionModel> Monitor<M> {
             }
             None => RampStart {
                 v_mps: if usable { v_meas } else { 0.0 },
+                stop_from_mps: if usable { v_meas } else { 0.0 },
                 dt_s: period,
                 measured_v_mps: f64::NAN,
                 period_s: period,
@@ -628,7 +643,8 @@ impl<M: MotionModel> Monitor<M> {
                 .last_output
                 .map(|(t, out)| (now_s - t, out.v_mps)),
             self.settings.period_s,
-        );
+        )
+        .with_reading_age(now_s - state.stamp_s, l.accel_max_mps2);
         // The gyro's yaw rate, where it is fresh and differs.
         let gyro_w_radps = self
             .memory
@@ -685,6 +701,7 @@ impl<M: MotionModel> Monitor<M> {
             yaw_energy: self.yaw_energy,
             energy_floor_j: Scene::energy_floor(&self.yaw_energy, G_MPS2 * sa, ca),
             first: None,
+            faster_v_mps: None,
             gyro_w_radps,
             tilt_load_mps2: tilt_load,
             tilt_kinetic_j,
@@ -710,12 +727,20 @@ impl<M: MotionModel> Monitor<M> {
         for rate in [fwd, rev].into_iter().flatten() {
             scene.brake_decel_mps2 = scene.brake_decel_mps2.min(rate);
         }
-        // Every tube of a sound-mode step starts at the measured twist.
+        // Every tube of a sound-mode step starts at the measured twist,
+        // widened to the fastest the platform can be doing since the
+        // reading (the paper's check starts at the reading).
         if self.settings.mode == Mode::Paper {
             scene
         } else {
+            let v_read = state.twist.v_mps;
+            let f = ramps.start().stop_from_mps;
+            if f != 0.0 && (f - v_read) * f > 0.0 {
+                scene.faster_v_mps = Some(f);
+            }
             let w0 = scene.start_w(state.twist.w_radps);
-            scene.with_first(state.twist.v_mps, w0)
+            let v0 = scene.start_v(v_read);
+            scene.with_first(v0, w0)
         }
     }
 
@@ -856,59 +881,130 @@ impl<M: MotionModel> Monitor<M> {
         verdict_only: bool,
     ) -> TubeResult {
         // With a gyro yaw rate the tube covers every start between it and
-        // the odometry's: both models' predictions are monotone in the
-        // start's turn rate (the linear graph is affine in its state; the
-        // rate-limited ramp from a larger start stays above), so the hull of
-        // the two predictions, sample by sample, holds every start between.
-        let tube_of = |a: &[Twist], b: Option<&[Twist]>| {
-            let n = a.len();
+        // the odometry's, and with a reading the platform may have outrun
+        // (`Scene::faster_v_mps`) every speed between the two: both models'
+        // predictions are monotone in the start's speed and turn rate (the
+        // linear graph is affine in its state; the rate-limited ramp from a
+        // larger start stays above), so the hull of the corners'
+        // predictions, sample by sample, holds every start between.
+        let v0 = scene.start_v(start.v_mps);
+        let w0 = scene.start_w(start.w_radps);
+        let corner = |i: usize| {
+            Twist::new(
+                if i & 1 == 0 { v0.lo } else { v0.hi },
+                if i & 2 == 0 { w0.lo } else { w0.hi },
+            )
+        };
+        let mut starts = [Twist::ZERO; 4];
+        let mut n_starts = 0;
+        for i in 0..4 {
+            let c = corner(i);
+            let dup = starts.iter().take(n_starts).any(|s| {
+                s.v_mps.to_bits() == c.v_mps.to_bits() && s.w_radps.to_bits() == c.w_radps.to_bits()
+            });
+            if !dup {
+                if let Some(slot) = starts.get_mut(n_starts) {
+                    *slot = c;
+                    n_starts += 1;
+                }
+            }
+        }
+        // The odometry's own start first (its prediction is the one the
+        // tube used alone before the hull).
+        let own = Twist::new(start.v_mps, start.w_radps);
+        if let Some(k) = starts.iter().take(n_starts).position(|s| {
+            s.v_mps.to_bits() == own.v_mps.to_bits() && s.w_radps.to_bits() == own.w_radps.to_bits()
+        }) {
+            starts.swap(0, k);
+        }
+        let starts = starts.get(..n_starts).unwrap_or(&[]);
+        self.with_prediction_hull(starts, cmd, |boxes, accel| {
             let eb = &self.platform.error_bounds;
             let (va, wa) = (cmd.v_mps.abs(), cmd.w_radps.abs());
             let (e_v, e_w) = (eb.speed_mps(va, wa), eb.turn_rate_radps(va, wa));
             let dt = self.model.sample_period_s();
-            // The mean longitudinal acceleration phase 1 needs (module docs
-            // of `reach`): the speed error bound is a tracking offset, not a
-            // rate.
-            let phase1_s = dt * n as f64;
-            let mean_accel = |samples: &[Twist]| {
-                let v_end = samples.last().map_or(start.v_mps, |s| s.v_mps);
-                if phase1_s > 0.0 {
-                    (v_end - start.v_mps) / phase1_s
-                } else {
-                    0.0
-                }
-            };
-            let accel = match b {
-                Some(b) => Interval::point(mean_accel(a)).hull(Interval::point(mean_accel(b))),
-                None => Interval::point(mean_accel(a)),
-            };
-            let v0 = Interval::point(start.v_mps);
-            let w0 = scene.start_w(start.w_radps);
             let mut tube = if verdict_only {
                 Tube::start_verdict(scene, v0, w0)
             } else {
                 Tube::start(scene, v0, w0)
             };
-            for (k, s) in a.iter().enumerate() {
+            for (v, w) in boxes {
                 if tube.failed() {
                     break;
                 }
-                let mut v = Interval::around(s.v_mps, e_v);
-                let mut w = Interval::around(s.w_radps, e_w);
-                if let Some(o) = b.and_then(|b| b.get(k)) {
-                    v = v.hull(Interval::around(o.v_mps, e_v));
-                    w = w.hull(Interval::around(o.w_radps, e_w));
-                }
-                tube.advance(v, w, accel, dt);
+                tube.advance(
+                    Interval {
+                        lo: v.lo - e_v,
+                        hi: v.hi + e_v,
+                    },
+                    Interval {
+                        lo: w.lo - e_w,
+                        hi: w.hi + e_w,
+                    },
+                    accel,
+                    dt,
+                );
             }
             tube.brake_and_finish()
-        };
-        self.with_prediction(start, cmd, |a| match scene.gyro_w_radps {
-            Some(g) => {
-                self.with_prediction(Twist::new(start.v_mps, g), cmd, |b| tube_of(a, Some(b)))
-            }
-            None => tube_of(a, None),
         })
+    }
+
+    /// The model's phase-1 predictions executing `cmd` from each of
+    /// `starts`, as (speed, turn-rate) hulls sample by sample, with the
+    /// hull of their mean longitudinal accelerations (module docs of
+    /// `reach`: the speed error bound is a tracking offset, not a rate),
+    /// handed to `f`. No start: no samples, no acceleration.
+    fn with_prediction_hull<R>(
+        &self,
+        starts: &[Twist],
+        cmd: Twist,
+        f: impl FnOnce(&[(Interval, Interval)], Interval) -> R,
+    ) -> R {
+        const SMALL: usize = 16;
+        let empty = (Interval::point(0.0), Interval::point(0.0));
+        let n = self.phase1_samples.min(MAX_PREDICTION_SAMPLES);
+        if n <= SMALL {
+            let mut acc = [empty; SMALL];
+            let boxes = acc.get_mut(..n).unwrap_or(&mut []);
+            let accel = self.fold_predictions(starts, cmd, boxes);
+            f(boxes, accel)
+        } else {
+            let mut acc = [empty; MAX_PREDICTION_SAMPLES];
+            let boxes = acc.get_mut(..n).unwrap_or(&mut []);
+            let accel = self.fold_predictions(starts, cmd, boxes);
+            f(boxes, accel)
+        }
+    }
+
+    fn fold_predictions(
+        &self,
+        starts: &[Twist],
+        cmd: Twist,
+        boxes: &mut [(Interval, Interval)],
+    ) -> Interval {
+        let phase1_s = self.model.sample_period_s() * boxes.len() as f64;
+        let mut accel: Option<Interval> = None;
+        for (i, s0) in starts.iter().enumerate() {
+            self.with_prediction(*s0, cmd, |samples| {
+                for (b, s) in boxes.iter_mut().zip(samples) {
+                    let p = (Interval::point(s.v_mps), Interval::point(s.w_radps));
+                    *b = if i == 0 {
+                        p
+                    } else {
+                        (b.0.hull(p.0), b.1.hull(p.1))
+                    };
+                }
+                let v_end = samples.last().map_or(s0.v_mps, |s| s.v_mps);
+                let mean = if phase1_s > 0.0 {
+                    (v_end - s0.v_mps) / phase1_s
+                } else {
+                    0.0
+                };
+                accel =
+                    Some(accel.map_or(Interval::point(mean), |a| a.hull(Interval::point(mean))));
+            });
+        }
+        accel.unwrap_or(Interval::point(0.0))
     }
 
     /// Phase 1 over every twist the platform can reach within its
@@ -932,17 +1028,15 @@ impl<M: MotionModel> Monitor<M> {
         let (dec, acc) = scene.ramps.allowed_mps2();
         let accel = Interval { lo: -dec, hi: acc };
         // Only its verdict is read.
-        let mut tube = Tube::start_verdict(
-            scene,
-            Interval::point(start.v_mps),
-            Interval::point(start.w_radps),
-        );
+        let v0 = scene.start_v(start.v_mps);
+        let mut tube = Tube::start_verdict(scene, v0, Interval::point(start.w_radps));
         for k in 1..=self.phase1_samples {
             if tube.failed() {
                 break;
             }
             let t = dt * k as f64;
-            let v = reachable(start.v_mps, l.accel_max_mps2 * t, l.v_max_mps);
+            let reach_v = |v: f64| reachable(v, l.accel_max_mps2 * t, l.v_max_mps);
+            let v = reach_v(v0.lo).hull(reach_v(v0.hi));
             // Realised turn rates: the controller's turn gain (controller
             // track / β, > 1 for the stock Husky) scales the commanded limits.
             let reach_w = |w0: f64| {

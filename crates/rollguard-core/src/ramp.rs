@@ -45,6 +45,11 @@ pub struct RampStart {
     /// The monitor's previous output speed, m/s, if it has output anything:
     /// a speed-up that must not brake (`Ramps::drive_under_cg`) starts there.
     pub previous_v_mps: Option<f64>,
+    /// The speed the controlled stop ramps from, m/s: the fastest the
+    /// platform can be doing, clamped into the span from zero to the
+    /// previous output (`RampStart::with_reading_age`); `v_mps` where
+    /// nothing says more.
+    pub stop_from_mps: f64,
 }
 
 impl RampStart {
@@ -58,6 +63,7 @@ impl RampStart {
                 period_s,
                 previous_v_mps: Some(v_prev),
                 v_mps: clamp_toward_zero(measured_v_mps, v_prev),
+                stop_from_mps: clamp_toward_zero(measured_v_mps, v_prev),
                 // A clock that went backwards or did not move gives a zero
                 // step; a long gap is one period (the platform was
                 // executing the previous output all along).
@@ -69,11 +75,59 @@ impl RampStart {
             },
             None => Self {
                 v_mps: measured_v_mps,
+                stop_from_mps: measured_v_mps,
                 dt_s: period_s,
                 measured_v_mps,
                 period_s,
                 previous_v_mps: None,
             },
+        }
+    }
+
+    /// The speeds the platform can be doing, (slowest, fastest) signed:
+    /// the reading and, where it is faster the same way,
+    /// [`RampStart::stop_from_mps`] (the reading lags what the platform was
+    /// asked). Both the reading where nothing says more.
+    pub fn span_mps(&self) -> (f64, f64) {
+        let (read, f) = (self.measured_v_mps, self.stop_from_mps);
+        if f != 0.0 && (f - read) * f > 0.0 {
+            (read.min(f), read.max(f))
+        } else {
+            (read, read)
+        }
+    }
+
+    /// The same where the reading is `age_s` old and the platform can gain
+    /// at most `accel_max_mps2` on it: the stop ramps from the reading plus
+    /// what the platform can have gained since in the previous output's
+    /// direction, clamped as before. A reading lags the platform, and a
+    /// stop ramped from it asks the platform to brake off the difference at
+    /// its own acceleration limit (field-300 trial 2081: outputs of 0.13
+    /// and 0.24 m/s from rest, the reading 40 ms on −0.01 m/s, the stop from
+    /// it (0, 0), a 20 m/s² brake of a top-box Jackal doing 0.28 m/s, which
+    /// pitched it over). The bound holds whatever the platform was asked,
+    /// so a platform that really is slower (stalled against a rock) is
+    /// asked at most that much more, ramping down. A non-finite or negative
+    /// age adds nothing.
+    pub fn with_reading_age(self, age_s: f64, accel_max_mps2: f64) -> Self {
+        let Some(v_prev) = self.previous_v_mps else {
+            return self;
+        };
+        let gain = if age_s.is_finite() && age_s > 0.0 && accel_max_mps2.is_finite() {
+            accel_max_mps2.max(0.0) * age_s
+        } else {
+            0.0
+        };
+        let toward = if v_prev > 0.0 {
+            gain
+        } else if v_prev < 0.0 {
+            -gain
+        } else {
+            0.0
+        };
+        Self {
+            stop_from_mps: clamp_toward_zero(self.measured_v_mps + toward, v_prev),
+            ..self
         }
     }
 }
@@ -197,6 +251,11 @@ impl Ramps {
         }
     }
 
+    /// Where this tick's ramps start.
+    pub fn start(&self) -> &RampStart {
+        &self.start
+    }
+
     /// The same rates from another start (the fail-safe reuses the last
     /// scene it could assess).
     pub fn with_start(self, start: RampStart) -> Self {
@@ -227,11 +286,11 @@ impl Ramps {
     }
 
     /// The controlled stop: (0, 0) where the platform's own braking is
-    /// end-safe, else the start speed ramped one step toward zero at the
-    /// stop's rate; no turn either way. Its speed lies between zero and the
+    /// end-safe, else the start's `stop_from_mps` ramped one step toward
+    /// zero at the stop's rate; no turn either way. Its speed lies between zero and the
     /// start's, so it never reverses or outruns the previous output.
     pub fn stop(&self) -> Twist {
-        let v = self.start.v_mps;
+        let v = self.start.stop_from_mps;
         let Some(rate) = self.stop_rate_mps2(v) else {
             return Twist::ZERO;
         };
@@ -316,12 +375,30 @@ impl Ramps {
             (lo, hi)
         };
         let s = &self.start;
+        // Where the reading lags (`RampStart::span_mps`), a deceleration is
+        // limited from the fastest the platform can be doing and an
+        // acceleration from the slowest.
+        let (slowest, fastest) = s.span_mps();
+        let extra = fastest - slowest;
         let (lo, hi) = {
-            let (m_lo, m_hi) = band(s.measured_v_mps, s.period_s);
+            let (m_lo, m_hi) = band(slowest, s.period_s);
+            let m_lo = m_lo + extra;
             if (m_lo..=m_hi).contains(&cmd.v_mps) {
                 (m_lo, m_hi)
             } else {
-                band(s.v_mps, s.dt_s)
+                let (lo, hi) = band(s.v_mps, s.dt_s);
+                // From the clamped start, moved the same way toward the
+                // stop's start (which lies between it and the previous
+                // output); where the two limits cross, the braking one
+                // wins (it asks for nothing faster than the platform was
+                // asked).
+                let lo = lo + (s.stop_from_mps - s.v_mps).max(0.0);
+                let hi = hi - (s.v_mps - s.stop_from_mps).max(0.0);
+                if s.stop_from_mps >= s.v_mps {
+                    (lo, hi.max(lo))
+                } else {
+                    (lo.min(hi), hi)
+                }
             }
         };
         let v = cmd.v_mps.max(lo).min(hi);

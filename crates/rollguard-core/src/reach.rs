@@ -63,7 +63,13 @@ pub(crate) struct Scene {
     /// The first evaluation every tube from one start box makes (t = 0, the
     /// scene's heading, no acceleration), made once (`Scene::with_first`):
     /// the start (v, ω) and what it found.
-    pub first: Option<((f64, f64, f64), TubeResult)>,
+    pub first: Option<((f64, f64, f64, f64), TubeResult)>,
+    /// The fastest the platform can be doing where that is faster, the same
+    /// way, than the measured speed, m/s (`RampStart::with_reading_age`):
+    /// every tube from the measured speed then starts from the whole span
+    /// between the two, so braking from a speed the reading lags is
+    /// checked. `None` where the reading is the fastest.
+    pub faster_v_mps: Option<f64>,
     /// The gyro's yaw rate where it is fresh and differs from the
     /// odometry's, rad/s: every tube then starts from the whole span between
     /// the two (`Monitor::observe_yaw_rate`).
@@ -110,11 +116,20 @@ impl Scene {
 
     /// This scene with the tubes' first evaluation from (v, ω) made once,
     /// for every tube that starts there.
-    pub fn with_first(mut self, v_mps: f64, w_radps: Interval) -> Self {
+    pub fn with_first(mut self, v_mps: Interval, w_radps: Interval) -> Self {
         self.first = None;
-        let r = Tube::start(&self, Interval::point(v_mps), w_radps).result;
-        self.first = Some(((v_mps, w_radps.lo, w_radps.hi), r));
+        let r = Tube::start(&self, v_mps, w_radps).result;
+        self.first = Some(((v_mps.lo, v_mps.hi, w_radps.lo, w_radps.hi), r));
         self
+    }
+
+    /// The speeds a tube from the measured speed `v_mps` starts from: it,
+    /// widened to [`Scene::faster_v_mps`] where that is known.
+    pub fn start_v(&self, v_mps: f64) -> Interval {
+        match self.faster_v_mps {
+            Some(f) => Interval::point(v_mps).hull(Interval::point(f)),
+            None => Interval::point(v_mps),
+        }
     }
 
     /// The measured yaw rates a tube starts from: the odometry's `w_radps`,
@@ -229,7 +244,7 @@ impl<'a> Tube<'a> {
             i.lo.to_bits() == lo.to_bits() && i.hi.to_bits() == hi.to_bits()
         };
         match scene.first {
-            Some(((v0, w_lo, w_hi), r)) if same(v, v0, v0) && same(w, w_lo, w_hi) => {
+            Some(((v_lo, v_hi, w_lo, w_hi), r)) if same(v, v_lo, v_hi) && same(w, w_lo, w_hi) => {
                 tube.result = r
             }
             _ => tube.evaluate(v, w, Interval::point(0.0), heading, 0.0),
@@ -437,6 +452,7 @@ mod tests {
                 libm::cos(a),
             ),
             first: None,
+            faster_v_mps: None,
             gyro_w_radps: None,
             tilt_load_mps2: Loads::ZERO,
             tilt_kinetic_j: [0.0; 4],

@@ -676,6 +676,49 @@ fn a_vehicle_standing_past_its_limit_on_the_slope_alone_is_never_sped_up() {
     }
 }
 
+/// Regression (field-300 trial 2081 at 088a3bc, the second half): the
+/// outputs had risen (0.13, 0.24 m/s from rest) and the next reading,
+/// 40 ms old, lagged them at −0.01 m/s. The stop ramped from the reading,
+/// clamped into [0, previous output]: (0, 0), which the Jackal's controller
+/// brakes at 20 m/s² from the 0.28 m/s it was doing, and it pitched over.
+/// The stop now ramps from the fastest the platform can be doing: the
+/// reading plus its acceleration limit times the reading's age, clamped as
+/// before.
+#[test]
+fn a_stop_ramps_from_what_the_platform_can_be_doing_not_from_a_lagging_reading() {
+    let at = |v: f64, stamp_s: f64| state(30.0, 0.0, v, 0.0, stamp_s);
+    let mut m = jackal(Mode::Brake);
+    // Doing 1.0 m/s facing down 30°, asked for 1.9: the speed-up is shaped
+    // (the rear's end-safe acceleration).
+    let first = m.step(0.0, &at(1.0, 0.0), Twist::new(1.9, 0.0)).output;
+    assert!(first.v_mps > 1.15, "{first:?}");
+    // 20 ms on, the autonomy asks for (0, 0) and the reading is still the
+    // one taken at 0.0: the Jackal can be doing up to 1.0 + 20 m/s² ·
+    // 0.02 s, more than it was asked, so the (0, 0) is ramped down from the
+    // previous output at the end-safe 1.399 m/s² (from the reading it was
+    // 0.972 m/s: 0.25 m/s braked at the Jackal's 20 m/s²).
+    let mut lagging = m.clone();
+    let d = lagging.step(0.02, &at(1.0, 0.0), Twist::ZERO);
+    assert_ne!(d.action, Action::Pass, "{d:?}");
+    assert!(
+        (d.output.v_mps - (first.v_mps - DOWNHILL_STEP_MPS)).abs() < 1e-6,
+        "{d:?}"
+    );
+    // A reading 5 ms old: up to 1.1 m/s, ramped down from there.
+    let mut younger = m.clone();
+    let d = younger.step(0.02, &at(1.0, 0.015), Twist::ZERO);
+    assert!(
+        (d.output.v_mps - (1.1 - DOWNHILL_STEP_MPS)).abs() < 1e-6,
+        "{d:?}"
+    );
+    // A fresh reading is believed: the platform did not follow.
+    let d = m.step(0.02, &at(1.0, 0.02), Twist::ZERO);
+    assert!(
+        (d.output.v_mps - (1.0 - DOWNHILL_STEP_MPS)).abs() < 1e-6,
+        "{d:?}"
+    );
+}
+
 /// Regression (property `every_output_from_a_recoverable_state_keeps_it_recoverable`,
 /// CI at stop 22): a Jackal moving at 0.604 m/s, 61° off the fall line of a
 /// 44.3° slope, where its end-safe deceleration is zero. Its controlled stop
@@ -702,14 +745,17 @@ fn a_speed_up_recovery_the_check_rejects_never_replaces_a_stop_it_accepts() {
         m.step(0.0, &s(0.0), Twist::ZERO);
         let fast = Twist::new(0.6808972226199492 * l.v_max_mps, 0.0);
         assert!(m.is_recoverable(0.02, &s(0.02)));
-        let speed_up = m.assess_command(&s(0.02), Twist::new(0.7745936830694672, 0.0));
+        let speed_up = m.assess_command(0.02, &s(0.02), Twist::new(0.7745936830694672, 0.0));
         assert!(
             !speed_up.ok,
             "the recovery this test guards against now passes: {speed_up:?}"
         );
         let d = m.step(0.02, &s(0.02), fast);
         assert_ne!(d.reason, Reason::DriveUnderCg, "{mode:?}: {d:?}");
-        assert!(m.assess_command(&s(0.02), d.output).ok, "{mode:?}: {d:?}");
+        assert!(
+            m.assess_command(0.02, &s(0.02), d.output).ok,
+            "{mode:?}: {d:?}"
+        );
         if mode == Mode::Brake {
             // The plain stop: it holds the speed, never raises it.
             assert!(d.output.v_mps <= 0.3020680325817215 * l.v_max_mps, "{d:?}");
@@ -795,7 +841,10 @@ fn a_chassis_slewing_while_its_wheels_stop_is_checked_at_the_gyros_yaw_rate() {
         // The check stays consistent with itself: from a recoverable state
         // the output passes the same (gyro-widened) check.
         if with_gyro.is_recoverable(0.0, &s) {
-            assert!(with_gyro.assess_command(&s, seen.output).ok, "{seen:?}");
+            assert!(
+                with_gyro.assess_command(0.0, &s, seen.output).ok,
+                "{seen:?}"
+            );
         }
         // A gyro that agrees with the wheels changes nothing.
         let mut agrees = husky_on_grip(mode, 1.0);
@@ -981,7 +1030,7 @@ fn a_release_hold_never_outputs_a_speed_up_the_check_fails() {
             let t = 0.02 * k as f64;
             let recoverable = m.is_recoverable(t, &s(t));
             let d = m.step(t, &s(t), Twist::new(cv * v_max, cw * w_max));
-            let a = m.assess_command(&s(t), d.output);
+            let a = m.assess_command(t, &s(t), d.output);
             assert!(recoverable, "{mode:?} tick {k}");
             assert!(
                 a.ok,

@@ -87,6 +87,9 @@ proptest! {
         limit in any::<bool>(),
         rate_limited in any::<bool>(),
         later in proptest::collection::vec((-1.0..1.0f64, -1.0..1.0f64), 0..4),
+        // How old each tick's reading is, s: the platform may have moved
+        // toward the outputs since (`Scene::faster_v_mps`).
+        ages in proptest::collection::vec(prop_oneof![Just(0.0), 0.0..0.08f64], 5),
     ) {
         let (p, state, cmd) = build(jackal, slope, heading, mv, mw, cv, cw);
         let model = if rate_limited { ModelKind::RateLimited } else { ModelKind::LinearGraph };
@@ -94,12 +97,15 @@ proptest! {
         let mut m = Monitor::new(p, Settings { mode, model, ..Settings::default() }).unwrap();
         let mut t = 0.0;
         let cmds = core::iter::once(cmd).chain(later.iter().map(|&(v, w)| Twist::new(v * p.limits.v_max_mps, w * p.limits.w_max_radps)));
-        for c in cmds {
-            let s = MeasuredState { stamp_s: t, ..state };
+        for (c, age) in cmds.zip(ages.iter().copied()) {
+            let s = MeasuredState { stamp_s: t - age, ..state };
             let recoverable = m.is_recoverable(t, &s);
+            // Judged as the step judged it: before it records its output
+            // (the next tick's tubes also start from that output).
+            let before = m.clone();
             let d = m.step(t, &s, c);
             if recoverable {
-                let a = m.assess_command(&s, d.output);
+                let a = before.assess_command(t, &s, d.output);
                 prop_assert!(a.ok, "output {:?} of {:?} fails: peak {} ({:?})", d.output, c, a.peak_index, d.reason);
             }
             t += 0.02;
@@ -129,7 +135,7 @@ proptest! {
             for (v, w) in others.into_iter().chain(corners) {
                 let raw = Twist::new(v * p.limits.v_max_mps, w * p.limits.w_max_radps);
                 let c = before.shape_command(0.0, &state, raw);
-                let a = before.assess_command(&state, c);
+                let a = before.assess_command(0.0, &state, c);
                 prop_assert!(a.ok, "safeable, yet {:?} peaks at {}", c, a.peak_index);
             }
         }
@@ -197,7 +203,7 @@ proptest! {
         prop_assert!(d.output.w_radps * cmd.w_radps >= 0.0);
         let brake = monitor(p, Mode::Brake);
         if brake.is_recoverable(0.0, &state) {
-            prop_assert!(brake.assess_command(&state, d.output).ok);
+            prop_assert!(brake.assess_command(0.0, &state, d.output).ok);
         }
         if d.action == Action::Pass {
             // Anything limit passes unchanged, brake passes too (no hold yet).
@@ -299,7 +305,9 @@ proptest! {
                 Some(o) => Twist::new(o.v_mps + noise * l.v_max_mps, o.w_radps + noise),
                 None => state.twist,
             };
-            let s = MeasuredState { twist: measured, stamp_s: t, ..state };
+            // The reading up to 40 ms old on half the ticks.
+            let age = if k % 2 == 1 { 0.1 * noise.abs() } else { 0.0 };
+            let s = MeasuredState { twist: measured, stamp_s: t - age, ..state };
             let d = m.step(t, &s, c);
             let sat = Twist::new(c.v_mps.clamp(-l.v_max_mps, l.v_max_mps), c.w_radps.clamp(-l.w_max_radps, l.w_max_radps));
             let o = d.output;
@@ -320,7 +328,8 @@ proptest! {
 
     /// A fail-safe is the controlled stop at the last assessable scene's
     /// rates: from the measured speed (clamped between zero and the previous
-    /// output) when that is still usable, else from the previous output —
+    /// output) when that is still usable and fresh, else from the previous
+    /// output —
     /// what `controlled_stop` gives at that scene, never (0, 0) from speed.
     #[test]
     fn a_fail_safe_ramps_like_the_controlled_stop_from_the_best_speed(
@@ -342,9 +351,11 @@ proptest! {
             0 => (MeasuredState { twist: Twist::new(f64::NAN, 0.0), ..later }, from_output, false),
             1 => (MeasuredState { twist: Twist::new(100.0, 0.0), ..later }, from_output, false),
             2 => (MeasuredState { twist: Twist::new(f64::INFINITY, f64::NAN), stamp_s: -5.0, ..state }, from_output, false),
-            // Usable speed, lost attitude or stale: exactly the stop from it.
+            // Usable speed, lost attitude: exactly the stop from it.
             3 => (MeasuredState { attitude: Attitude::new(f64::NAN, 0.0), ..later }, from_measured, true),
-            _ => (MeasuredState { stamp_s: -5.0, ..state }, from_measured, true),
+            // Stale by 5 s: the platform can have gained anything up to the
+            // previous output since, so the stop ramps from that output.
+            _ => (MeasuredState { stamp_s: -5.0, ..state }, from_output, false),
         };
         let d = m.step(0.02, &bad, cmd);
         prop_assert_eq!(d.class, rollguard_core::Class::Unknown);

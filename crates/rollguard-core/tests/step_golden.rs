@@ -292,7 +292,15 @@ fn random_episodes(corpus: &mut Corpus) {
             } else {
                 rng.range(0.0, 0.1)
             };
-            decisions.push(m.step(t, &state(slope, heading, v, w, t), cmd));
+            // The reading up to 60 ms old a third of the time (its own
+            // stream too): the stop ramps from what the platform can have
+            // gained since.
+            let age_s = if gyro_rng.chance(0.3) {
+                gyro_rng.range(0.0, 0.06)
+            } else {
+                0.0
+            };
+            decisions.push(m.step(t, &state(slope, heading, v, w, t - age_s), cmd));
         }
         corpus.episode(
             format!("{e} {pname} {} {model:?}", mode.as_str()),
