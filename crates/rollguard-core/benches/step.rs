@@ -1,7 +1,8 @@
 //! `Monitor::step` on the Husky, both sound modes, three kinds of tick:
 //! flat (safeable, the common case), a critical state whose command passes,
 //! and a critical state whose command is rejected (brake: one extra check;
-//! limit: the bisection). Run: `cargo bench -p rollguard-core --bench step`;
+//! limit: the bisection), and a Jackal speeding up on a reading 20 ms old.
+//! Run: `cargo bench -p rollguard-core --bench step`;
 //! medians: `scripts/bench-medians.sh`.
 
 use std::hint::black_box;
@@ -24,7 +25,7 @@ fn bench_platform(
     name: &str,
     platform: Platform,
     friction: f64,
-    cases: &[(&str, MeasuredState, Twist)],
+    cases: &[(&str, MeasuredState, Twist, f64)],
 ) {
     for (mode, model) in [
         (Mode::Brake, ModelKind::LinearGraph),
@@ -43,7 +44,7 @@ fn bench_platform(
             ModelKind::LinearGraph => "lg",
             ModelKind::RateLimited => "rl",
         };
-        for (case, s, cmd) in cases {
+        for (case, s, cmd, age_s) in cases {
             let mut m = Monitor::new(platform, settings).unwrap();
             let mut t = 0.0;
             c.bench_function(
@@ -51,7 +52,10 @@ fn bench_platform(
                 |b| {
                     b.iter(|| {
                         t += 0.02;
-                        let s = MeasuredState { stamp_s: t, ..*s };
+                        let s = MeasuredState {
+                            stamp_s: t - age_s,
+                            ..*s
+                        };
                         black_box(m.step(black_box(t), black_box(&s), black_box(*cmd)))
                     })
                 },
@@ -62,16 +66,18 @@ fn bench_platform(
 
 fn benches(c: &mut Criterion) {
     let husky = [
-        ("flat", state(0.0, 0.0, 0.8, 0.5), Twist::new(0.8, 0.5)),
+        ("flat", state(0.0, 0.0, 0.8, 0.5), Twist::new(0.8, 0.5), 0.0),
         (
             "slope-critical-pass",
             state(42.0, 90.0, 1.0, 1.2),
             Twist::new(1.0, 1.2),
+            0.0,
         ),
         (
             "slope-unsafe",
             state(46.0, 90.0, 0.5, 0.5),
             Twist::new(0.5, 0.5),
+            0.0,
         ),
     ];
     bench_platform(c, "husky", presets::husky(), 1.0, &husky);
@@ -81,13 +87,26 @@ fn benches(c: &mut Criterion) {
         "slope48-mu1.3-critical-reject",
         state(48.0, 90.0, 0.3, 0.5),
         Twist::new(0.5, 0.97),
+        0.0,
     )];
     bench_platform(c, "husky", presets::husky(), 1.3, &husky_steep);
-    let jackal = [(
-        "slope-critical-reject",
-        state(40.0, 90.0, 1.0, 2.5),
-        Twist::new(1.0, 3.6),
-    )];
+    let jackal = [
+        (
+            "slope-critical-reject",
+            state(40.0, 90.0, 1.0, 2.5),
+            Twist::new(1.0, 3.6),
+            0.0,
+        ),
+        // Speeding up across 20°, the reading 20 ms old and slower than
+        // the previous output: the tubes start from a span (two
+        // predictions, hulled).
+        (
+            "slope20-accel-aged",
+            state(20.0, 90.0, 0.5, 0.5),
+            Twist::new(1.5, 0.5),
+            0.02,
+        ),
+    ];
     bench_platform(c, "jackal", presets::jackal(), 1.0, &jackal);
 }
 

@@ -27,8 +27,9 @@ fn state(slope_deg: f64, heading_deg: f64, v: f64, w: f64) -> MeasuredState {
     }
 }
 
-/// The benchmark's cases: (name, platform, terrain friction, state, command).
-fn cases() -> Vec<(&'static str, Platform, f64, MeasuredState, Twist)> {
+/// The benchmark's cases: (name, platform, terrain friction, state,
+/// command, the reading's age in s).
+fn cases() -> Vec<(&'static str, Platform, f64, MeasuredState, Twist, f64)> {
     vec![
         (
             "flat",
@@ -36,6 +37,7 @@ fn cases() -> Vec<(&'static str, Platform, f64, MeasuredState, Twist)> {
             1.0,
             state(0.0, 0.0, 0.8, 0.5),
             Twist::new(0.8, 0.5),
+            0.0,
         ),
         (
             "critical-pass",
@@ -43,6 +45,7 @@ fn cases() -> Vec<(&'static str, Platform, f64, MeasuredState, Twist)> {
             1.0,
             state(42.0, 90.0, 1.0, 1.2),
             Twist::new(1.0, 1.2),
+            0.0,
         ),
         (
             "unsafe",
@@ -50,6 +53,7 @@ fn cases() -> Vec<(&'static str, Platform, f64, MeasuredState, Twist)> {
             1.0,
             state(46.0, 90.0, 0.5, 0.5),
             Twist::new(0.5, 0.5),
+            0.0,
         ),
         (
             "husky-reject",
@@ -57,6 +61,7 @@ fn cases() -> Vec<(&'static str, Platform, f64, MeasuredState, Twist)> {
             1.3,
             state(48.0, 90.0, 0.3, 0.5),
             Twist::new(0.5, 0.97),
+            0.0,
         ),
         (
             "jackal-reject",
@@ -64,6 +69,18 @@ fn cases() -> Vec<(&'static str, Platform, f64, MeasuredState, Twist)> {
             1.0,
             state(40.0, 90.0, 1.0, 2.5),
             Twist::new(1.0, 3.6),
+            0.0,
+        ),
+        (
+            // Speeding up across 20°, the reading 20 ms old and slower than
+            // the previous output: every tube starts from the span the
+            // platform can be in (two predictions, hulled).
+            "jackal-accel-aged",
+            presets::jackal(),
+            1.0,
+            state(20.0, 90.0, 0.5, 0.5),
+            Twist::new(1.5, 0.5),
+            0.02,
         ),
     ]
 }
@@ -89,7 +106,7 @@ fn main() -> Result<(), String> {
     };
     let mut found = false;
     for (mode, model, mode_name) in MODES {
-        for (case, platform, friction, s, cmd) in cases() {
+        for (case, platform, friction, s, cmd, age_s) in cases() {
             let name = format!("{mode_name}/{case}");
             if wanted == Some("list") {
                 println!("{name}");
@@ -112,7 +129,10 @@ fn main() -> Result<(), String> {
             let mut last = None;
             for _ in 0..calls {
                 t += 0.02;
-                let st = MeasuredState { stamp_s: t, ..s };
+                let st = MeasuredState {
+                    stamp_s: t - age_s,
+                    ..s
+                };
                 last = Some(black_box(run_one(&mut m, t, &st, cmd)));
             }
             if let Some(d) = last {
