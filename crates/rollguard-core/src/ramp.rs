@@ -84,10 +84,11 @@ impl RampStart {
         }
     }
 
-    /// The speeds the platform can be doing, (slowest, fastest) signed:
-    /// the reading and, where it is faster the same way,
-    /// [`RampStart::stop_from_mps`] (the reading lags what the platform was
-    /// asked). Both the reading where nothing says more.
+    /// The speeds the platform can be doing, (lowest, highest) as signed
+    /// values (reversing, the faster is the lower): the reading and, where
+    /// it is faster the same way, [`RampStart::stop_from_mps`] (the reading
+    /// lags what the platform was asked). Both the reading where nothing
+    /// says more.
     pub fn span_mps(&self) -> (f64, f64) {
         let (read, f) = (self.measured_v_mps, self.stop_from_mps);
         if f != 0.0 && (f - read) * f > 0.0 {
@@ -375,13 +376,13 @@ impl Ramps {
             (lo, hi)
         };
         let s = &self.start;
-        // Where the reading lags (`RampStart::span_mps`), a deceleration is
-        // limited from the fastest the platform can be doing and an
-        // acceleration from the slowest.
-        let (slowest, fastest) = s.span_mps();
-        let extra = fastest - slowest;
+        // Where the reading lags (`RampStart::span_mps`), a_x < 0 is limited
+        // from the highest speed the platform can be doing and a_x > 0 from
+        // the lowest (signed: the same rule forward and reversing).
+        let (lowest, highest) = s.span_mps();
+        let extra = highest - lowest;
         let (lo, hi) = {
-            let (m_lo, m_hi) = band(slowest, s.period_s);
+            let (m_lo, m_hi) = band(lowest, s.period_s);
             let m_lo = m_lo + extra;
             if (m_lo..=m_hi).contains(&cmd.v_mps) {
                 (m_lo, m_hi)
