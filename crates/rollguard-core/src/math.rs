@@ -80,6 +80,14 @@ impl Interval {
         }
     }
 
+    /// `[lo - e, hi + e]` for a non-negative `e`.
+    pub fn widened(self, e: f64) -> Self {
+        Self {
+            lo: self.lo - e,
+            hi: self.hi + e,
+        }
+    }
+
     /// The smallest interval holding both.
     pub fn hull(self, other: Self) -> Self {
         Self {

@@ -9,7 +9,7 @@ use crate::kinematics::Twist;
 use crate::math::{cos, sin, Interval, G_MPS2};
 use crate::model::{AnyModel, ModelError, MotionModel};
 use crate::platform::{InvalidParam, Platform};
-use crate::ramp::{blend, clamp_toward_zero, RampStart, Ramps};
+use crate::ramp::{blend, clamp_toward_zero, fastest_since_reading_mps, RampStart, Ramps};
 use crate::reach::{brake_decel_on_slope, yaw_span, Scene, Tube, TubeResult};
 use crate::rollover::{IndexForm, Loads, RolloverIndex, Side};
 use crate::settings::{Mode, Settings, MAX_PREDICTION_SAMPLES};
@@ -511,14 +511,6 @@ impl<M: MotionModel> Monitor<M> {
         let start = match self.memory.last_output {
             Some((t, out)) => {
                 let elapsed = now_s - t;
-                // What the platform can have gained since the reading (its
-                // stamp, where finite) in the previous output's direction.
-                let age_s = now_s - state.stamp_s;
-                let gained = if age_s.is_finite() && age_s > 0.0 {
-                    l.accel_max_mps2 * age_s * out.v_mps.signum()
-                } else {
-                    0.0
-                };
                 RampStart {
                     measured_v_mps: f64::NAN,
                     period_s: period,
@@ -528,7 +520,12 @@ impl<M: MotionModel> Monitor<M> {
                         out.v_mps
                     },
                     stop_from_mps: if usable {
-                        clamp_toward_zero(v_meas + gained, out.v_mps)
+                        fastest_since_reading_mps(
+                            v_meas,
+                            now_s - state.stamp_s,
+                            l.accel_max_mps2,
+                            out.v_mps,
+                        )
                     } else {
                         out.v_mps
                     },
@@ -733,13 +730,9 @@ impl<M: MotionModel> Monitor<M> {
         if self.settings.mode == Mode::Paper {
             scene
         } else {
-            let v_read = state.twist.v_mps;
-            let f = ramps.start().stop_from_mps;
-            if f != 0.0 && (f - v_read) * f > 0.0 {
-                scene.faster_v_mps = Some(f);
-            }
+            scene.faster_v_mps = ramps.start().faster_than_reading_mps();
             let w0 = scene.start_w(state.twist.w_radps);
-            let v0 = scene.start_v(v_read);
+            let v0 = scene.start_v(state.twist.v_mps);
             scene.with_first(v0, w0)
         }
     }
@@ -889,33 +882,18 @@ impl<M: MotionModel> Monitor<M> {
         // predictions, sample by sample, holds every start between.
         let v0 = scene.start_v(start.v_mps);
         let w0 = scene.start_w(start.w_radps);
-        let corner = |i: usize| {
-            Twist::new(
-                if i & 1 == 0 { v0.lo } else { v0.hi },
-                if i & 2 == 0 { w0.lo } else { w0.hi },
-            )
-        };
+        // Every corner of the start box, one per distinct end (the hull is
+        // the same whatever their order).
+        let ends = |i: Interval| if i.lo == i.hi { 1 } else { 2 };
         let mut starts = [Twist::ZERO; 4];
         let mut n_starts = 0;
-        for i in 0..4 {
-            let c = corner(i);
-            let dup = starts.iter().take(n_starts).any(|s| {
-                s.v_mps.to_bits() == c.v_mps.to_bits() && s.w_radps.to_bits() == c.w_radps.to_bits()
-            });
-            if !dup {
+        for v in [v0.lo, v0.hi].into_iter().take(ends(v0)) {
+            for w in [w0.lo, w0.hi].into_iter().take(ends(w0)) {
                 if let Some(slot) = starts.get_mut(n_starts) {
-                    *slot = c;
+                    *slot = Twist::new(v, w);
                     n_starts += 1;
                 }
             }
-        }
-        // The odometry's own start first (its prediction is the one the
-        // tube used alone before the hull).
-        let own = Twist::new(start.v_mps, start.w_radps);
-        if let Some(k) = starts.iter().take(n_starts).position(|s| {
-            s.v_mps.to_bits() == own.v_mps.to_bits() && s.w_radps.to_bits() == own.w_radps.to_bits()
-        }) {
-            starts.swap(0, k);
         }
         let starts = starts.get(..n_starts).unwrap_or(&[]);
         self.with_prediction_hull(starts, cmd, |boxes, accel| {
@@ -932,18 +910,7 @@ impl<M: MotionModel> Monitor<M> {
                 if tube.failed() {
                     break;
                 }
-                tube.advance(
-                    Interval {
-                        lo: v.lo - e_v,
-                        hi: v.hi + e_v,
-                    },
-                    Interval {
-                        lo: w.lo - e_w,
-                        hi: w.hi + e_w,
-                    },
-                    accel,
-                    dt,
-                );
+                tube.advance(v.widened(e_v), w.widened(e_w), accel, dt);
             }
             tube.brake_and_finish()
         })
@@ -1048,18 +1015,7 @@ impl<M: MotionModel> Monitor<M> {
             };
             let w0 = scene.start_w(start.w_radps);
             let w = reach_w(w0.lo).hull(reach_w(w0.hi));
-            tube.advance(
-                Interval {
-                    lo: v.lo - e_v,
-                    hi: v.hi + e_v,
-                },
-                Interval {
-                    lo: w.lo - e_w,
-                    hi: w.hi + e_w,
-                },
-                accel,
-                dt,
-            );
+            tube.advance(v.widened(e_v), w.widened(e_w), accel, dt);
         }
         tube.brake_and_finish()
     }

@@ -58,21 +58,24 @@ impl RampStart {
     /// output, its speed)`; `period_s` is one decision period.
     pub fn new(measured_v_mps: f64, previous: Option<(f64, f64)>, period_s: f64) -> Self {
         match previous {
-            Some((elapsed_s, v_prev)) => Self {
-                measured_v_mps,
-                period_s,
-                previous_v_mps: Some(v_prev),
-                v_mps: clamp_toward_zero(measured_v_mps, v_prev),
-                stop_from_mps: clamp_toward_zero(measured_v_mps, v_prev),
-                // A clock that went backwards or did not move gives a zero
-                // step; a long gap is one period (the platform was
-                // executing the previous output all along).
-                dt_s: if elapsed_s.is_finite() && elapsed_s > 0.0 {
-                    elapsed_s.min(period_s)
-                } else {
-                    0.0
-                },
-            },
+            Some((elapsed_s, v_prev)) => {
+                let v_mps = clamp_toward_zero(measured_v_mps, v_prev);
+                Self {
+                    measured_v_mps,
+                    period_s,
+                    previous_v_mps: Some(v_prev),
+                    v_mps,
+                    stop_from_mps: v_mps,
+                    // A clock that went backwards or did not move gives a zero
+                    // step; a long gap is one period (the platform was
+                    // executing the previous output all along).
+                    dt_s: if elapsed_s.is_finite() && elapsed_s > 0.0 {
+                        elapsed_s.min(period_s)
+                    } else {
+                        0.0
+                    },
+                }
+            }
             None => Self {
                 v_mps: measured_v_mps,
                 stop_from_mps: measured_v_mps,
@@ -84,53 +87,76 @@ impl RampStart {
         }
     }
 
-    /// The speeds the platform can be doing, (lowest, highest) as signed
-    /// values (reversing, the faster is the lower): the reading and, where
-    /// it is faster the same way, [`RampStart::stop_from_mps`] (the reading
-    /// lags what the platform was asked). Both the reading where nothing
-    /// says more.
-    pub fn span_mps(&self) -> (f64, f64) {
+    /// [`RampStart::stop_from_mps`] where it is faster the same way than
+    /// the reading (the reading lags what the platform was asked), else
+    /// `None`.
+    pub fn faster_than_reading_mps(&self) -> Option<f64> {
         let (read, f) = (self.measured_v_mps, self.stop_from_mps);
-        if f != 0.0 && (f - read) * f > 0.0 {
-            (read.min(f), read.max(f))
-        } else {
-            (read, read)
+        (f != 0.0 && (f - read) * f > 0.0).then_some(f)
+    }
+
+    /// The speeds the platform can be doing, (lowest, highest) as signed
+    /// values (reversing, the faster is the lower): the reading and
+    /// [`RampStart::faster_than_reading_mps`]; both the reading where
+    /// nothing says more.
+    pub fn span_mps(&self) -> (f64, f64) {
+        let read = self.measured_v_mps;
+        match self.faster_than_reading_mps() {
+            Some(f) => (read.min(f), read.max(f)),
+            None => (read, read),
         }
     }
 
     /// The same where the reading is `age_s` old and the platform can gain
-    /// at most `accel_max_mps2` on it: the stop ramps from the reading plus
-    /// what the platform can have gained since in the previous output's
-    /// direction, clamped as before. A reading lags the platform, and a
+    /// at most `accel_max_mps2` on it: the stop ramps from
+    /// [`fastest_since_reading_mps`]. A reading lags the platform, and a
     /// stop ramped from it asks the platform to brake off the difference at
     /// its own acceleration limit (field-300 trial 2081: outputs of 0.13
     /// and 0.24 m/s from rest, the reading 40 ms on −0.01 m/s, the stop from
     /// it (0, 0), a 20 m/s² brake of a top-box Jackal doing 0.28 m/s, which
-    /// pitched it over). The bound holds whatever the platform was asked,
-    /// so a platform that really is slower (stalled against a rock) is
-    /// asked at most that much more, ramping down. A non-finite or negative
-    /// age adds nothing.
+    /// pitched it over).
     pub fn with_reading_age(self, age_s: f64, accel_max_mps2: f64) -> Self {
         let Some(v_prev) = self.previous_v_mps else {
             return self;
         };
-        let gain = if age_s.is_finite() && age_s > 0.0 && accel_max_mps2.is_finite() {
-            accel_max_mps2.max(0.0) * age_s
-        } else {
-            0.0
-        };
-        let toward = if v_prev > 0.0 {
-            gain
-        } else if v_prev < 0.0 {
-            -gain
-        } else {
-            0.0
-        };
         Self {
-            stop_from_mps: clamp_toward_zero(self.measured_v_mps + toward, v_prev),
+            stop_from_mps: fastest_since_reading_mps(
+                self.measured_v_mps,
+                age_s,
+                accel_max_mps2,
+                v_prev,
+            ),
             ..self
         }
     }
+}
+
+/// The fastest the platform can be doing, `age_s` after reading
+/// `reading_mps`, gaining at most `accel_max_mps2` in the direction of the
+/// previous output `v_prev_mps`, clamped into the span from zero to that
+/// output (it was asked for no more). The bound holds whatever the platform
+/// was asked, so one that really is slower (stalled against a rock) is
+/// asked at most that much more, ramping down. A non-finite or negative age
+/// adds nothing.
+pub fn fastest_since_reading_mps(
+    reading_mps: f64,
+    age_s: f64,
+    accel_max_mps2: f64,
+    v_prev_mps: f64,
+) -> f64 {
+    let gain = if age_s.is_finite() && age_s > 0.0 && accel_max_mps2.is_finite() {
+        accel_max_mps2.max(0.0) * age_s
+    } else {
+        0.0
+    };
+    let toward = if v_prev_mps > 0.0 {
+        gain
+    } else if v_prev_mps < 0.0 {
+        -gain
+    } else {
+        0.0
+    };
+    clamp_toward_zero(reading_mps + toward, v_prev_mps)
 }
 
 /// Whether holding speed (a_x = 0) loads the front past `rho_max` at the

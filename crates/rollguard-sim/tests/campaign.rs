@@ -581,6 +581,19 @@ fn the_brake_does_not_pitch_a_husky_over_after_cutting_a_turn_on_40_degrees() {
     }
 }
 
+/// The 2,100-run field campaign's scenario (`field.toml` with 300 trials
+/// per platform, README "The largest campaign so far") cut to trial `index`.
+fn field_300_trial(index: usize) -> Scenario {
+    let text = include_str!("../../../scenarios/field.toml").replace(
+        "trials = 30          # per platform",
+        "trials = 300         # per platform",
+    );
+    let mut s = Scenario::parse("field-300.toml", &text).unwrap();
+    assert_eq!(s.trials.len(), 2100, "field.toml changed; update this test");
+    s.trials.retain(|t| t.index == index);
+    s
+}
+
 /// The simulator's start, not the monitor (README "The largest campaign so
 /// far"): in the 2,100-run field campaign (`field.toml` with 300 trials per
 /// platform) trial 1901, a top-box Jackal at 0.79 of its static limit on
@@ -591,13 +604,7 @@ fn the_brake_does_not_pitch_a_husky_over_after_cutting_a_turn_on_40_degrees() {
 #[test]
 fn a_vehicle_tilted_onto_the_slope_stands_where_the_drop_tips_it() {
     use rollguard_sim::trial::SetDown;
-    let text = include_str!("../../../scenarios/field.toml").replace(
-        "trials = 30          # per platform",
-        "trials = 300         # per platform",
-    );
-    let mut s = Scenario::parse("field-300.toml", &text).unwrap();
-    assert_eq!(s.trials.len(), 2100, "field.toml changed; update this test");
-    s.trials.retain(|t| t.index == 1901);
+    let mut s = field_300_trial(1901);
     assert_eq!(s.trials[0].platform_name, "jackal-top-box");
     let run = |s: &Scenario, mode| run_trial(&spec_for(s, &s.trials[0], mode, false)).unwrap();
     assert_eq!(s.set_down, SetDown::TiltUp, "the default");
@@ -625,13 +632,7 @@ fn a_vehicle_tilted_onto_the_slope_stands_where_the_drop_tips_it() {
 /// vehicle is held, in both modes.
 #[test]
 fn a_vehicle_standing_past_its_believed_limit_is_held_not_sped_up_on_odometry_noise() {
-    let text = include_str!("../../../scenarios/field.toml").replace(
-        "trials = 30          # per platform",
-        "trials = 300         # per platform",
-    );
-    let mut s = Scenario::parse("field-300.toml", &text).unwrap();
-    assert_eq!(s.trials.len(), 2100, "field.toml changed; update this test");
-    s.trials.retain(|t| t.index == 2081);
+    let s = field_300_trial(2081);
     assert_eq!(s.trials[0].platform_name, "jackal-top-box");
     let run = |mode| run_trial(&spec_for(&s, &s.trials[0], mode, false)).unwrap();
     let off = run(MonitorChoice::Off);
