@@ -196,34 +196,74 @@ pub enum Reason {
     BaselineStopped,
 }
 
+/// How many kinds of [`Reason`] there are (distinct [`Reason::code`]s).
+pub const REASON_KINDS: usize = 23;
+
 impl Reason {
+    /// Every kind's code, in the order of [`Reason::kind_index`]: a tally
+    /// of decisions by reason is an array of [`REASON_KINDS`] counts.
+    pub const CODES: [&'static str; REASON_KINDS] = [
+        "safeable",
+        "command_recoverable",
+        "command_unrecoverable",
+        "command_limited",
+        "unrecoverable",
+        "cannot_stop_on_slope",
+        "drive_under_cg",
+        "risk_lowering",
+        "release_hold",
+        "acceleration_limited",
+        "non_finite_input",
+        "out_of_range_input",
+        "stale_state",
+        "clock_went_backwards",
+        "command_saturated",
+        "command_refused",
+        "paper_safeable",
+        "paper_critical",
+        "paper_unsafe",
+        "paper_hold",
+        "baseline_pass",
+        "baseline_limited",
+        "baseline_stopped",
+    ];
+
+    /// This reason's kind, `0..REASON_KINDS` (the numbers riding along
+    /// are not part of it).
+    pub fn kind_index(&self) -> usize {
+        match self {
+            Reason::Safeable => 0,
+            Reason::CommandRecoverable => 1,
+            Reason::CommandUnrecoverable => 2,
+            Reason::CommandLimited => 3,
+            Reason::Unrecoverable => 4,
+            Reason::CannotStopOnSlope => 5,
+            Reason::DriveUnderCg => 6,
+            Reason::RiskLowering => 7,
+            Reason::ReleaseHold => 8,
+            Reason::AccelerationLimited => 9,
+            Reason::NonFinite(_) => 10,
+            Reason::OutOfRange { .. } => 11,
+            Reason::StaleState { .. } => 12,
+            Reason::ClockWentBackwards => 13,
+            Reason::CommandSaturated { .. } => 14,
+            Reason::CommandRefused { .. } => 15,
+            Reason::PaperSafeable => 16,
+            Reason::PaperCritical => 17,
+            Reason::PaperUnsafe => 18,
+            Reason::PaperHold => 19,
+            Reason::BaselinePass => 20,
+            Reason::BaselineLimited => 21,
+            Reason::BaselineStopped => 22,
+        }
+    }
+
     /// A stable machine-readable code.
     pub fn code(&self) -> &'static str {
-        match self {
-            Reason::Safeable => "safeable",
-            Reason::CommandRecoverable => "command_recoverable",
-            Reason::CommandUnrecoverable => "command_unrecoverable",
-            Reason::CommandLimited => "command_limited",
-            Reason::Unrecoverable => "unrecoverable",
-            Reason::CannotStopOnSlope => "cannot_stop_on_slope",
-            Reason::DriveUnderCg => "drive_under_cg",
-            Reason::RiskLowering => "risk_lowering",
-            Reason::ReleaseHold => "release_hold",
-            Reason::AccelerationLimited => "acceleration_limited",
-            Reason::NonFinite(_) => "non_finite_input",
-            Reason::OutOfRange { .. } => "out_of_range_input",
-            Reason::StaleState { .. } => "stale_state",
-            Reason::ClockWentBackwards => "clock_went_backwards",
-            Reason::CommandSaturated { .. } => "command_saturated",
-            Reason::CommandRefused { .. } => "command_refused",
-            Reason::PaperSafeable => "paper_safeable",
-            Reason::PaperCritical => "paper_critical",
-            Reason::PaperUnsafe => "paper_unsafe",
-            Reason::PaperHold => "paper_hold",
-            Reason::BaselinePass => "baseline_pass",
-            Reason::BaselineLimited => "baseline_limited",
-            Reason::BaselineStopped => "baseline_stopped",
-        }
+        Self::CODES
+            .get(self.kind_index())
+            .copied()
+            .unwrap_or("unknown")
     }
 }
 
@@ -411,5 +451,39 @@ impl Decision {
     /// True when the proposed command was changed.
     pub fn intervened(&self) -> bool {
         self.action != Action::Pass
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_reason_kind_has_its_own_code() {
+        for (i, a) in Reason::CODES.iter().enumerate() {
+            for b in Reason::CODES.iter().skip(i + 1) {
+                assert_ne!(a, b);
+            }
+        }
+        // The codes are a wire format (rollguard/state, summary.json): these
+        // are the ones published before the tally existed.
+        let cases = [
+            (Reason::Safeable, "safeable"),
+            (Reason::AccelerationLimited, "acceleration_limited"),
+            (Reason::NonFinite(Field::MeasuredSpeed), "non_finite_input"),
+            (Reason::StaleState { age_s: 1.0 }, "stale_state"),
+            (
+                Reason::CommandRefused {
+                    field: Field::CommandSpeed,
+                    value: 9.0,
+                },
+                "command_refused",
+            ),
+            (Reason::BaselineStopped, "baseline_stopped"),
+        ];
+        for (r, code) in cases {
+            assert_eq!(r.code(), code);
+            assert_eq!(Reason::CODES[r.kind_index()], code);
+        }
     }
 }

@@ -72,7 +72,7 @@ pub mod settings;
 pub mod terrain;
 pub mod tilt_rate;
 
-pub use decision::{Action, Class, Decision, Field, Reason};
+pub use decision::{Action, Class, Decision, Field, Reason, REASON_KINDS};
 pub use error_bounds::{ErrorBounds, Quadratic};
 pub use kinematics::{Twist, WheelSpeeds};
 pub use model::{AnyModel, LinearGraphModel, ModelKind, MotionModel, RateLimitedModel};

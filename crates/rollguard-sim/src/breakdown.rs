@@ -27,6 +27,9 @@ pub struct GroupFigures {
     /// Waypoints reached summed over the same trials, over `off`'s. None
     /// for `off` itself, or where `off` reached none there.
     pub waypoints_kept: Option<f64>,
+    /// Intervening ticks by the decision's reason (indexed by
+    /// [`rollguard_core::Reason::kind_index`]), summed over the group.
+    pub intervening_by_reason: [u64; rollguard_core::REASON_KINDS],
 }
 
 /// Accumulates one group and mode.
@@ -39,6 +42,7 @@ struct Sums {
     distance_off_m: f64,
     waypoints: usize,
     waypoints_off: usize,
+    by_reason: [u64; rollguard_core::REASON_KINDS],
 }
 
 /// Per group (named by `key` from the trial index; trials it names None are
@@ -59,6 +63,9 @@ pub fn figures_by(
         s.runs += 1;
         s.rollovers += usize::from(r.result.rolled);
         s.intervention += r.result.intervention_fraction;
+        for (t, n) in s.by_reason.iter_mut().zip(&r.result.intervening_by_reason) {
+            *t += n;
+        }
         if let Some(o) = off.get(&r.trial).filter(|o| !o.rolled) {
             s.distance_m += r.result.distance_m;
             s.distance_off_m += o.distance_m;
@@ -83,6 +90,7 @@ pub fn figures_by(
                                 .then(|| s.distance_m / s.distance_off_m),
                             waypoints_kept: (monitored && s.waypoints_off > 0)
                                 .then(|| s.waypoints as f64 / s.waypoints_off as f64),
+                            intervening_by_reason: s.by_reason,
                         },
                     )
                 })

@@ -197,6 +197,9 @@ pub struct ModeSummary {
     pub relative_waypoints: Option<f64>,
     /// Ticks whose command was changed, summed.
     pub intervening_ticks: u64,
+    /// Those ticks by the decision's reason (indexed by
+    /// [`rollguard_core::Reason::kind_index`]), summed.
+    pub intervening_by_reason: [u64; rollguard_core::REASON_KINDS],
     /// Intervention onsets (first ticks of intervening stretches), summed.
     pub intervention_onsets: usize,
     /// How the counterfactuals scored them (None unless scored).
@@ -262,6 +265,19 @@ pub fn progress_kept(run: &TrialResult, off: &TrialResult) -> ProgressKept {
     }
 }
 
+/// Sums per-reason tallies element by element.
+pub fn sum_tallies<'a>(
+    tallies: impl Iterator<Item = &'a [u64; rollguard_core::REASON_KINDS]>,
+) -> [u64; rollguard_core::REASON_KINDS] {
+    let mut sum = [0; rollguard_core::REASON_KINDS];
+    for t in tallies {
+        for (s, n) in sum.iter_mut().zip(t) {
+            *s += n;
+        }
+    }
+    sum
+}
+
 /// Sums a campaign per mode.
 pub fn summarize(result: &CampaignResult, modes: &[MonitorChoice]) -> Vec<ModeSummary> {
     let off = result.off_results();
@@ -308,6 +324,9 @@ pub fn summarize(result: &CampaignResult, modes: &[MonitorChoice]) -> Vec<ModeSu
                 relative_waypoints: (mode != MonitorChoice::Off && wp_off > 0)
                     .then(|| wp as f64 / wp_off as f64),
                 intervening_ticks: rs.iter().map(|r| r.result.intervening_ticks).sum(),
+                intervening_by_reason: sum_tallies(
+                    rs.iter().map(|r| &r.result.intervening_by_reason),
+                ),
                 intervention_onsets: onsets.len(),
                 scores,
                 onsets_stopped: stops.len(),

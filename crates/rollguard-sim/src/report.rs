@@ -22,6 +22,17 @@ fn opt(x: Option<f64>) -> Value {
     x.map_or(Value::Null, num)
 }
 
+/// A tally by reason as `{code: ticks}`, the reasons that occurred only.
+pub(crate) fn by_reason(tally: &[u64; rollguard_core::REASON_KINDS]) -> Value {
+    let m: serde_json::Map<String, Value> = rollguard_core::Reason::CODES
+        .iter()
+        .zip(tally)
+        .filter(|(_, &n)| n > 0)
+        .map(|(c, &n)| (c.to_string(), json!(n)))
+        .collect();
+    Value::Object(m)
+}
+
 fn num(x: f64) -> Value {
     if x.is_finite() {
         json!(x)
@@ -105,6 +116,7 @@ pub fn summary_json(
                     "progress_vs_off": m.relative_progress.map(num).unwrap_or(Value::Null),
                     "waypoints_vs_off": m.relative_waypoints.map(num).unwrap_or(Value::Null),
                     "intervening_ticks": m.intervening_ticks,
+                    "intervening_ticks_by_reason": by_reason(&m.intervening_by_reason),
                     "intervention_onsets": m.intervention_onsets,
                     "onsets_stopped": m.onsets_stopped,
                     "mean_time_to_stop_s": m.mean_time_to_stop_s.map(num).unwrap_or(Value::Null),
@@ -141,6 +153,7 @@ pub fn summary_json(
                                 "intervention_fraction": num(g.intervention_fraction),
                                 "distance_kept": opt(g.distance_kept),
                                 "waypoints_kept": opt(g.waypoints_kept),
+                                "intervening_ticks_by_reason": by_reason(&g.intervening_by_reason),
                             }),
                         )
                     })

@@ -17,6 +17,7 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
+use rollguard_core::{Reason, REASON_KINDS};
 use serde_json::{json, Value};
 
 use crate::campaign::{work_items, CampaignResult, Run};
@@ -526,6 +527,28 @@ impl Reader<'_> {
             .ok_or_else(|| self.err(format!("`{field}`: expected a string, found {v}")))
     }
 
+    /// A tally by reason written by `report::by_reason`: `{code: count}`.
+    fn tally(&self, v: &Value, field: &str) -> Result<[u64; REASON_KINDS], PartError> {
+        let m = v
+            .as_object()
+            .ok_or_else(|| self.err(format!("`{field}`: expected {{reason: ticks}}, found {v}")))?;
+        let mut tally = [0; REASON_KINDS];
+        for (code, n) in m {
+            let slot = Reason::CODES
+                .iter()
+                .position(|c| c == code)
+                .and_then(|i| tally.get_mut(i))
+                .ok_or_else(|| {
+                    self.err(format!(
+                        "`{field}`: `{code}` is not a reason code (expected one of {})",
+                        Reason::CODES.join(", ")
+                    ))
+                })?;
+            *slot = self.u64(n, &format!("{field}.{code}"))?;
+        }
+        Ok(tally)
+    }
+
     fn list<'v>(&self, v: &'v Value, field: &str) -> Result<&'v Vec<Value>, PartError> {
         v.as_array()
             .ok_or_else(|| self.err(format!("`{field}`: expected a list, found {v}")))
@@ -550,6 +573,7 @@ pub fn run_to_json(run: &Run) -> Value {
         "intervention_fraction": f(x.intervention_fraction),
         "ticks": x.ticks,
         "intervening_ticks": x.intervening_ticks,
+        "intervening_ticks_by_reason": crate::report::by_reason(&x.intervening_by_reason),
         "onsets": x.onsets.iter().map(|o| json!({
             "t_s": f(o.t_s),
             "stop_s": of(o.stop_s),
@@ -663,6 +687,10 @@ pub fn run_from_json(path: &Path, line: usize, v: &Value) -> Result<Run, PartErr
                 .f64(&v["intervention_fraction"], &at("intervention_fraction"))?,
             ticks: r.u64(&v["ticks"], &at("ticks"))?,
             intervening_ticks: r.u64(&v["intervening_ticks"], &at("intervening_ticks"))?,
+            intervening_by_reason: r.tally(
+                &v["intervening_ticks_by_reason"],
+                &at("intervening_ticks_by_reason"),
+            )?,
             onsets,
             waypoints,
             waypoint_times_s,
@@ -1062,6 +1090,13 @@ mod tests {
             intervention_fraction: 0.123_456_789_012_345_67,
             ticks: u64::MAX,
             intervening_ticks: 7,
+            intervening_by_reason: {
+                let mut t = [0; REASON_KINDS];
+                t[Reason::ReleaseHold.kind_index()] = 5;
+                t[Reason::CommandLimited.kind_index()] = 2;
+                t[REASON_KINDS - 1] = u64::MAX;
+                t
+            },
             onsets: vec![Onset {
                 t_s: 2.5,
                 stop_s: None,
@@ -1089,5 +1124,27 @@ mod tests {
         // Debug prints every float exactly (NaN as NaN): equal text, equal bits.
         assert_eq!(format!("{back:?}"), format!("{run:?}"));
         assert_eq!(run_to_json(&back).to_string(), line);
+    }
+
+    #[test]
+    fn a_part_with_an_unknown_reason_code_is_refused_naming_it() {
+        let run = Run {
+            trial: 1,
+            mode: MonitorChoice::Limit,
+            result: TrialResult::default(),
+        };
+        let mut v = run_to_json(&run);
+        v["intervening_ticks_by_reason"] = json!({"release_hold": 3, "hesitation": 1});
+        let err = run_from_json(Path::new("p/runs.jsonl"), 4, &v)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("line 4") && err.contains("`hesitation` is not a reason code"),
+            "{err}"
+        );
+        assert!(
+            err.contains("release_hold"),
+            "lists the codes it knows: {err}"
+        );
     }
 }

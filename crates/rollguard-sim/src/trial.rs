@@ -275,6 +275,10 @@ pub struct TrialResult {
     pub ticks: u64,
     /// Of those, ticks whose command was changed.
     pub intervening_ticks: u64,
+    /// The intervening ticks by the decision's reason, indexed by
+    /// [`rollguard_core::Reason::kind_index`] (they sum to
+    /// `intervening_ticks`).
+    pub intervening_by_reason: [u64; rollguard_core::REASON_KINDS],
     /// Every intervention onset, in order.
     pub onsets: Vec<Onset>,
     /// Waypoints reached / total (waypoint programs).
@@ -536,6 +540,7 @@ pub fn run_trial(spec: &TrialSpec) -> Result<TrialResult, TrialError> {
         intervention_fraction: 0.0,
         ticks: 0,
         intervening_ticks: 0,
+        intervening_by_reason: [0; rollguard_core::REASON_KINDS],
         onsets: Vec::new(),
         waypoints: (0, plant.autonomy.waypoint_count()),
         waypoint_times_s: Vec::new(),
@@ -600,8 +605,11 @@ pub fn run_trial(spec: &TrialSpec) -> Result<TrialResult, TrialError> {
         });
         let output = decision.map_or(command, |d| d.output);
         let intervening = decision.is_some_and(|d| d.intervened());
-        if intervening {
+        if let Some(d) = decision.filter(|_| intervening) {
             result.intervening_ticks += 1;
+            if let Some(n) = result.intervening_by_reason.get_mut(d.reason.kind_index()) {
+                *n += 1;
+            }
             if !was_intervening {
                 // An onset: score it before this tick's output is applied.
                 let cf = scoring.map(|(horizon_ticks, close_rad)| {

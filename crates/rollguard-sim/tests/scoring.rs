@@ -160,6 +160,25 @@ fn summary_json_carries_the_scores_with_sane_values() {
     assert_eq!(m["onsets_scored"].as_u64(), Some(onsets));
     let ticks = m["intervening_ticks"].as_u64().unwrap();
     assert!(ticks >= onsets, "every onset is an intervening tick");
+    // Every intervening tick is tallied under its decision's reason, and
+    // only intervening reasons appear (a pass is no intervention).
+    let by_reason = m["intervening_ticks_by_reason"].as_object().unwrap();
+    assert!(!by_reason.is_empty());
+    assert_eq!(
+        by_reason.values().map(|n| n.as_u64().unwrap()).sum::<u64>(),
+        ticks
+    );
+    for code in by_reason.keys() {
+        assert!(
+            rollguard_core::Reason::CODES.contains(&code.as_str()),
+            "{code}"
+        );
+        assert_ne!(code, "safeable", "a passed command is not an intervention");
+    }
+    assert!(off["intervening_ticks_by_reason"]
+        .as_object()
+        .unwrap()
+        .is_empty());
     let f = |k: &str| {
         m[k].as_f64()
             .unwrap_or_else(|| panic!("{mode}: {k} = {}", m[k]))

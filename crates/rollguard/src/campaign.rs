@@ -7,7 +7,7 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use rollguard_sim::campaign::{
-    run_campaign, run_items_with, spec_for, summarize, work_items, CampaignResult,
+    run_campaign, run_items_with, spec_for, summarize, work_items, CampaignResult, ModeSummary,
 };
 use rollguard_sim::report;
 use rollguard_sim::scenario::{Scenario, MAX_COUNTERFACTUAL_HORIZON_S};
@@ -867,6 +867,7 @@ fn write_outputs(
             println!();
         }
     }
+    print_reasons(&summaries);
     let t = &summary["timing"];
     println!(
         "\n  real-time factor {:.1}× per core, {:.1}× wall; outputs in {}",
@@ -875,6 +876,43 @@ fn write_outputs(
         out.display()
     );
     Ok(())
+}
+
+/// Why each monitored mode intervened: its intervening ticks by the
+/// decisions' reason, as shares, the reasons most ticks had first.
+fn print_reasons(summaries: &[ModeSummary]) {
+    let monitored: Vec<&ModeSummary> = summaries
+        .iter()
+        .filter(|m| m.mode != MonitorChoice::Off && m.intervening_ticks > 0)
+        .collect();
+    if monitored.is_empty() {
+        return;
+    }
+    let share = |m: &ModeSummary, k: usize| {
+        m.intervening_by_reason.get(k).copied().unwrap_or(0) as f64 / m.intervening_ticks as f64
+    };
+    // Ordered by the shares summed over the modes, so that a baseline
+    // that stops on most ticks does not put its one reason first.
+    let weight = |k: usize| monitored.iter().map(|m| share(m, k)).sum::<f64>();
+    let mut kinds: Vec<usize> = (0..rollguard_core::REASON_KINDS)
+        .filter(|&k| weight(k) > 0.0)
+        .collect();
+    kinds.sort_by(|&a, &b| weight(b).total_cmp(&weight(a)));
+    println!("\n  intervening ticks by reason (share of each mode's)");
+    print!("  {:<24}", "reason");
+    for m in &monitored {
+        print!(" {:>14}", m.mode.as_str());
+    }
+    println!();
+    for k in kinds {
+        let code = rollguard_core::Reason::CODES.get(k).copied().unwrap_or("?");
+        print!("  {code:<24}");
+        for m in &monitored {
+            let cell = format!("{:.1}%", 100.0 * share(m, k));
+            print!(" {cell:>14}");
+        }
+        println!();
+    }
 }
 
 /// Runs `rollguard sim`.
