@@ -13,7 +13,7 @@ use crate::autonomy::{random_program, teleop_program, Program};
 use crate::rng::Rng;
 use crate::sensors::SensorSettings;
 use crate::trial::{CounterfactualSettings, SetDown};
-use crate::vehicle::PhysicsSettings;
+use crate::vehicle::{GroundEdge, PhysicsSettings};
 
 /// Why a scenario could not be used.
 #[derive(Debug, thiserror::Error)]
@@ -137,6 +137,14 @@ pub struct RawTerrain {
     /// hold its place at rest slides whatever is commanded.
     #[serde(default)]
     pub start_grip_margin: Option<f64>,
+    /// A fold in the ground per trial (`vehicle::GroundEdge`): its
+    /// distance from the start drawn from this range, m; its bearing
+    /// uniform. Set with `edge_fold_deg`, or neither.
+    #[serde(default)]
+    pub edge_distance_m: Option<[f64; 2]>,
+    /// The fold's turn drawn from this range, deg (> 0 a crest, < 0 a sag).
+    #[serde(default)]
+    pub edge_fold_deg: Option<[f64; 2]>,
 }
 
 /// The most `physics.solver_iterations` and `physics.pgs_iterations` a
@@ -149,6 +157,9 @@ pub const MAX_ITERATIONS: usize = 64;
 /// 11 with 8 and 1 with 16 (8 sweeps at half the step: 10), while the stock
 /// Husky's ride and turn rates barely move (README "Simulator settings").
 pub const DEFAULT_PGS_ITERATIONS: usize = 8;
+
+/// The random stream of the folds in the ground (`terrain.edge_*`).
+const EDGE_STREAM: u64 = 0x0ED6E;
 
 /// Draws of a start heading before `terrain.start_static_index_max` gives up
 /// (and keeps the last draw).
@@ -614,6 +625,32 @@ impl Scenario {
                 x,
             )?;
         }
+        match (raw.terrain.edge_distance_m, raw.terrain.edge_fold_deg) {
+            (None, None) => {}
+            (Some(d), Some(f)) => {
+                check(
+                    path,
+                    "terrain.edge_distance_m",
+                    range_ok(d, 1.0, 100.0),
+                    "an ordered [lo, hi] within [1, 100] m (the vehicle starts clear of the fold)",
+                    format!("{d:?}"),
+                )?;
+                check(
+                    path,
+                    "terrain.edge_fold_deg",
+                    range_ok(f, -30.0, 30.0),
+                    "an ordered [lo, hi] within [-30, 30] deg",
+                    format!("{f:?}"),
+                )?;
+            }
+            (d, f) => check(
+                path,
+                "terrain.edge_fold_deg",
+                false,
+                "terrain.edge_distance_m and terrain.edge_fold_deg together, or neither",
+                format!("edge_distance_m {d:?}, edge_fold_deg {f:?}"),
+            )?,
+        }
         let pt = &raw.perturbation;
         check(
             path,
@@ -844,6 +881,9 @@ impl Scenario {
 
         let mut trials = Vec::new();
         let mut rng = Rng::new(raw.seed);
+        // The folds in the ground draw from a stream of their own: adding
+        // them leaves every other draw of every trial as it was.
+        let mut edge_rng = Rng::stream(raw.seed, EDGE_STREAM);
         let sensors = SensorSettings {
             odom_v_noise_mps: s.odom_v_noise_mps,
             odom_w_noise_radps: s.odom_w_noise_radps,
@@ -945,6 +985,14 @@ impl Scenario {
                 }
             }
             let noise_seed = rng.next_u64();
+            let edge = match (raw.terrain.edge_distance_m, raw.terrain.edge_fold_deg) {
+                (Some(d), Some(f)) => Some(GroundEdge {
+                    distance_m: edge_rng.uniform(d[0], d[1]),
+                    bearing_rad: edge_rng.uniform(-std::f64::consts::PI, std::f64::consts::PI),
+                    fold_rad: edge_rng.uniform(f[0], f[1]).to_radians(),
+                }),
+                _ => None,
+            };
             trials.push(PlannedTrial {
                 index: trials.len(),
                 platform_name: e.label.clone(),
@@ -958,6 +1006,7 @@ impl Scenario {
                     slope_rad: slope.to_radians(),
                     wheel_torque_max_nm: e.torque_nm,
                     motor_gain_nms_per_rad: e.gain_nms_per_rad,
+                    edge,
                 },
                 start_yaw_rad,
                 program,

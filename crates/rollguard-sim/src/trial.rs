@@ -263,6 +263,9 @@ pub struct TrialResult {
     pub max_tilt_deg: f64,
     /// Time with at least one wheel off the ground, s.
     pub liftoff_s: f64,
+    /// Time with the chassis past the fold in the ground
+    /// (`vehicle::GroundEdge`), s; 0 without one.
+    pub past_edge_s: f64,
     /// Path length of the chassis, m.
     pub distance_m: f64,
     /// Simulated program time, s.
@@ -534,6 +537,7 @@ pub fn run_trial(spec: &TrialSpec) -> Result<TrialResult, TrialError> {
         roll_direction: None,
         max_tilt_deg: 0.0,
         liftoff_s: 0.0,
+        past_edge_s: 0.0,
         distance_m: 0.0,
         sim_time_s: 0.0,
         class_time_s: [0.0; 4],
@@ -667,6 +671,9 @@ pub fn run_trial(spec: &TrialSpec) -> Result<TrialResult, TrialError> {
         result.max_tilt_deg = result.max_tilt_deg.max(after.tilt_rad.to_degrees());
         if after.wheels_in_contact < plant.world.wheel_count() {
             result.liftoff_s += tick;
+        }
+        if spec.physics.edge.is_some_and(|e| e.is_beyond(xy)) {
+            result.past_edge_s += tick;
         }
         if after.tilt_rad > spec.rollover_tilt_rad {
             result.rolled = true;

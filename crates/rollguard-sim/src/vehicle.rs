@@ -42,6 +42,33 @@ pub struct PhysicsSettings {
     pub wheel_torque_max_nm: f64,
     /// Velocity-motor gain, N·m per rad/s of speed error.
     pub motor_gain_nms_per_rad: f64,
+    /// A fold in the ground, or None for one plane.
+    pub edge: Option<GroundEdge>,
+}
+
+/// A straight fold in the ground: on its far side (away from the start at
+/// the origin) the ground is turned about the fold line by `fold_rad`, so a
+/// vehicle driving over it meets a crest (the far side drops away) or a
+/// sag (it rises): the change of slope the monitor cannot see coming,
+/// which a single tilted plane never shows.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GroundEdge {
+    /// Distance from the start to the fold line, m (> 0).
+    pub distance_m: f64,
+    /// Direction from the start to the nearest point of the line, from the
+    /// fall line (world +x) toward world +y, rad.
+    pub bearing_rad: f64,
+    /// Turn of the far side about the line, rad: > 0 it drops away (a
+    /// crest), < 0 it rises (a sag).
+    pub fold_rad: f64,
+}
+
+impl GroundEdge {
+    /// True when the point (world x, y, m) is on the far side of the line.
+    pub fn is_beyond(&self, xy_m: [f64; 2]) -> bool {
+        let (s, c) = self.bearing_rad.sin_cos();
+        xy_m[0] * c + xy_m[1] * s > self.distance_m
+    }
 }
 
 /// Over which tip line a tilted chassis leans: a side (a roll-over, what
@@ -125,6 +152,8 @@ pub struct World {
     world: PhysicsWorld,
     chassis: RigidBodyHandle,
     ground: ColliderHandle,
+    /// The far side of a fold in the ground, if there is one.
+    far_ground: Option<ColliderHandle>,
     wheels: Vec<Wheel>,
     settings: PhysicsSettings,
     time_s: f64,
@@ -159,6 +188,7 @@ impl Clone for World {
             },
             chassis: self.chassis,
             ground: self.ground,
+            far_ground: self.far_ground,
             wheels: self.wheels.clone(),
             settings: self.settings,
             time_s: self.time_s,
@@ -184,11 +214,43 @@ impl World {
         ip.friction_model = FrictionModel::Coulomb;
 
         let mu = settings.friction as f32;
-        let ground = ColliderBuilder::cuboid(1000.0, 1000.0, 0.5)
-            .translation(v3(0.0, 0.0, -0.5))
-            .friction(mu)
-            .build();
-        let ground = world.insert_collider(ground, None);
+        let (ground, far_ground) = match settings.edge {
+            None => {
+                let ground = ColliderBuilder::cuboid(1000.0, 1000.0, 0.5)
+                    .translation(v3(0.0, 0.0, -0.5))
+                    .friction(mu)
+                    .build();
+                (world.insert_collider(ground, None), None)
+            }
+            Some(e) => {
+                // In the fold's frame (x toward the line, z the base
+                // normal): the near slab ends at x = d, the far one starts
+                // there, turned about the line's y axis (a positive turn
+                // about y takes +x downward).
+                let to_world = Rotation::from_rotation_z(e.bearing_rad as f32);
+                let fold = Rotation::from_rotation_y(e.fold_rad as f32);
+                let (half_x, half_y) = (400.0f32, 800.0f32);
+                let d = e.distance_m as f32;
+                let near = ColliderBuilder::cuboid(half_x, half_y, 0.5)
+                    .translation(to_world * Vector::new(d - half_x, 0.0, -0.5))
+                    .rotation(to_world.to_scaled_axis())
+                    .friction(mu)
+                    .build();
+                let far_rot = to_world * fold;
+                let far = ColliderBuilder::cuboid(half_x, half_y, 0.5)
+                    .translation(
+                        to_world
+                            * (Vector::new(d, 0.0, 0.0) + fold * Vector::new(half_x, 0.0, -0.5)),
+                    )
+                    .rotation(far_rot.to_scaled_axis())
+                    .friction(mu)
+                    .build();
+                (
+                    world.insert_collider(near, None),
+                    Some(world.insert_collider(far, None)),
+                )
+            }
+        };
 
         let g = &platform.geometry;
         let m = &platform.mass;
@@ -284,6 +346,7 @@ impl World {
             world,
             chassis,
             ground,
+            far_ground,
             wheels,
             settings,
             time_s: 0.0,
@@ -372,10 +435,15 @@ impl World {
             .wheels
             .iter()
             .filter(|w| {
-                self.world
-                    .narrow_phase
-                    .contact_pair(w.collider, self.ground)
-                    .is_some_and(|c| c.has_any_active_contact())
+                [Some(self.ground), self.far_ground]
+                    .into_iter()
+                    .flatten()
+                    .any(|g| {
+                        self.world
+                            .narrow_phase
+                            .contact_pair(w.collider, g)
+                            .is_some_and(|c| c.has_any_active_contact())
+                    })
             })
             .count();
         Truth {

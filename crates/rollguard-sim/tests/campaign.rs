@@ -272,15 +272,68 @@ fn paper_slice_with_a_real_huskys_actuation_latency_catches_the_stops_pitch_ener
     unmonitored_rolls_and_the_monitor_never_does(&s);
 }
 
+/// The field campaign with a fold in each trial's ground (crests and
+/// sags of up to 15 deg, 1.5-6 m from the start: `terrain.edge_*`), a case
+/// a single tilted plane never shows and the monitor cannot see coming:
+/// the trials whose limit-mode run drives over the largest crests (29,
+/// 141, 143, 152: 11-15 deg) and two where the unmonitored run rolls after
+/// crossing its fold (121, 205). Off rolls; brake and limit never; and the
+/// monitored runs do go over the folds (2026-12-18; the full 210-run
+/// campaign is in README "Folds in the ground").
+#[test]
+fn field_slice_over_folds_in_the_ground_never_rolls_monitored() {
+    let text = include_str!("../../../scenarios/field.toml").replacen(
+        "start_grip_margin = 0.1",
+        "start_grip_margin = 0.1\nedge_distance_m = [1.5, 6.0]\nedge_fold_deg = [-15.0, 15.0]",
+        1,
+    );
+    let mut s = Scenario::parse("field.toml", &text).unwrap();
+    assert_eq!(s.trials.len(), 210, "field.toml changed; update this slice");
+    s.trials
+        .retain(|t| [29, 121, 141, 143, 152, 205].contains(&t.index));
+    let modes = [
+        MonitorChoice::Off,
+        MonitorChoice::Brake,
+        MonitorChoice::Limit,
+    ];
+    let r = run_campaign(&s, &modes, 2, &|_, _| {}).unwrap();
+    let sum = summarize(&r, &modes);
+    print_summary(&sum);
+    for run in &r.runs {
+        println!(
+            "trial {} {}: past the fold {:.1} s, rolled {}, max tilt {:.1} deg",
+            run.trial,
+            run.mode.as_str(),
+            run.result.past_edge_s,
+            run.result.rolled,
+            run.result.max_tilt_deg
+        );
+    }
+    only_unmonitored_rolls(&sum);
+    let crossed = r
+        .runs
+        .iter()
+        .filter(|x| x.mode == MonitorChoice::Limit && x.result.past_edge_s > 1.0)
+        .count();
+    assert!(
+        crossed >= 3,
+        "limit mode went over only {crossed} folds: the slice no longer tests them"
+    );
+}
+
 /// `s` run off, brake and limit: off rolls at least once (else the slice
 /// tests nothing), brake and limit never.
 fn unmonitored_rolls_and_the_monitor_never_does(s: &Scenario) {
-    let sum = off_brake_limit(s);
+    only_unmonitored_rolls(&off_brake_limit(s));
+}
+
+/// Off (first) rolls at least once, every monitored mode never.
+fn only_unmonitored_rolls(sum: &[rollguard_sim::campaign::ModeSummary]) {
     assert!(
-        sum[0].rollovers >= 1,
+        sum.first().is_some_and(|off| off.rollovers >= 1),
         "no unmonitored rollover: the slice no longer tests anything"
     );
-    for m in &sum[1..] {
+    for m in sum.iter().skip(1) {
         assert_eq!(
             m.rollovers,
             0,

@@ -12,6 +12,7 @@ fn settings(slope_deg: f64, friction: f64) -> PhysicsSettings {
         slope_rad: slope_deg.to_radians(),
         wheel_torque_max_nm: 60.0,
         motor_gain_nms_per_rad: 500.0,
+        edge: None,
     }
 }
 
@@ -229,4 +230,69 @@ fn a_cloned_world_steps_bit_identically_to_the_original() {
     }
     // It did move (a test of two parked worlds would prove nothing).
     assert!(moved > 0.5, "moved only {moved} m");
+}
+
+/// A fold in the ground (`GroundEdge`) is where it is said to be and turns
+/// the chassis by its angle: a Husky driven straight at 0.5 m/s over a
+/// fold 2 m ahead (its bearing 0, along +x) pitches nose-down by the fold
+/// over a crest and nose-up over a sag, with all four wheels on the ground
+/// before and after.
+#[test]
+fn a_fold_in_the_ground_turns_the_chassis_by_its_angle_where_it_lies() {
+    use rollguard_sim::vehicle::GroundEdge;
+    let p = presets::husky();
+    for fold_deg in [10.0f64, -10.0] {
+        let ph = PhysicsSettings {
+            edge: Some(GroundEdge {
+                distance_m: 2.0,
+                bearing_rad: 0.0,
+                fold_rad: fold_deg.to_radians(),
+            }),
+            ..settings(0.0, 1.0)
+        };
+        let dt = ph.dt_s;
+        let mut world = World::new(&p, ph, 0.0);
+        let mut drive = DiffDrive::new(&p, dt);
+        let mut before = None;
+        let mut after = None;
+        for _ in 0..((12.0 / dt).round() as usize) {
+            let (l, r) = drive.step(Twist::new(0.5, 0.0));
+            world.set_wheel_targets(l, r);
+            world.step();
+            let t = world.truth();
+            let x = t.position_m[0];
+            // Nose-down is a forward axis pointing below the base plane.
+            let fwd_z = {
+                let [qx, qy, qz, qw] = t.orientation;
+                2.0 * (qx * qz - qw * qy)
+            };
+            if before.is_none() && x > 1.0 {
+                before = Some((fwd_z, t.wheels_in_contact, t.position_m[2]));
+            }
+            if after.is_none() && x > 4.0 {
+                after = Some((fwd_z, t.wheels_in_contact, t.position_m[2], x));
+            }
+        }
+        let (fz0, n0, z0) = before.expect("reached 1 m");
+        let (fz1, n1, z1, x1) = after.expect("reached 4 m");
+        let pitch_down_deg = (-fz1).asin().to_degrees();
+        println!(
+            "fold {fold_deg}: before {fz0:.4} ({n0} wheels), after {pitch_down_deg:.2} deg \
+             ({n1} wheels), z {z0:.3} -> {z1:.3} m at x {x1:.2} m"
+        );
+        assert!(fz0.abs() < 0.01, "level before the fold: {fz0}");
+        assert_eq!((n0, n1), (4, 4));
+        assert!(
+            (pitch_down_deg - fold_deg).abs() < 1.0,
+            "fold {fold_deg}: {pitch_down_deg}"
+        );
+        // Past the fold the ground is lower (crest) or higher (sag) by the
+        // fold's slope times the distance past it (the chassis' height
+        // over its ground, about the same, within 0.1 m).
+        let expected = z0 - (x1 - 2.0) * fold_deg.to_radians().tan();
+        assert!(
+            (z1 - expected).abs() < 0.1,
+            "fold {fold_deg}: z {z1} against {expected}"
+        );
+    }
 }

@@ -244,3 +244,65 @@ fn a_monitor_platform_slower_than_the_tables_wheel_limit_is_refused() {
     );
     assert!(Scenario::parse("field.toml", field).is_ok());
 }
+
+/// `terrain.edge_distance_m` and `terrain.edge_fold_deg` put a fold in each
+/// trial's ground, drawn within their ranges; the other trials' draws are
+/// untouched where they are absent; one without the other, or a range out
+/// of bounds, is refused naming the field.
+#[test]
+fn a_fold_in_the_ground_is_drawn_within_its_ranges_and_bad_ones_are_refused() {
+    let field = include_str!("../../../scenarios/field.toml");
+    let with = |extra: &str| {
+        field.replacen(
+            "start_grip_margin = 0.1",
+            &format!("start_grip_margin = 0.1\n{extra}"),
+            1,
+        )
+    };
+    let text = with("edge_distance_m = [1.5, 6.0]\nedge_fold_deg = [-15.0, 15.0]");
+    let s = Scenario::parse("field.toml", &text).unwrap();
+    let plain = Scenario::parse("field.toml", field).unwrap();
+    assert!(plain.trials.iter().all(|t| t.physics.edge.is_none()));
+    let mut crests = 0;
+    for (t, p) in s.trials.iter().zip(&plain.trials) {
+        let e = t.physics.edge.expect("every trial has a fold");
+        assert!((1.5..=6.0).contains(&e.distance_m), "{e:?}");
+        assert!(e.fold_rad.abs() <= 15f64.to_radians() + 1e-12, "{e:?}");
+        assert!(e.bearing_rad.abs() <= std::f64::consts::PI, "{e:?}");
+        crests += usize::from(e.fold_rad > 0.0);
+        // Drawn after everything else: the rest of the trial is the same.
+        assert_eq!(t.physics.slope_rad, p.physics.slope_rad);
+        assert_eq!(t.start_yaw_rad, p.start_yaw_rad);
+    }
+    assert!(
+        crests > 0 && crests < s.trials.len(),
+        "crests and sags: {crests}"
+    );
+    for (extra, field_name, shown) in [
+        (
+            "edge_distance_m = [1.5, 6.0]",
+            "terrain.edge_fold_deg",
+            "None",
+        ),
+        (
+            "edge_fold_deg = [-5.0, 5.0]",
+            "terrain.edge_fold_deg",
+            "None",
+        ),
+        (
+            "edge_distance_m = [0.2, 6.0]\nedge_fold_deg = [-5.0, 5.0]",
+            "terrain.edge_distance_m",
+            "0.2",
+        ),
+        (
+            "edge_distance_m = [2.0, 6.0]\nedge_fold_deg = [5.0, -5.0]",
+            "terrain.edge_fold_deg",
+            "[5.0, -5.0]",
+        ),
+    ] {
+        let e = Scenario::parse("field.toml", &with(extra))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(field_name) && e.contains(shown), "{extra}: {e}");
+    }
+}

@@ -210,6 +210,7 @@ fn physics(friction: f64, torque_nm: f64, a: &Args) -> PhysicsSettings {
         slope_rad: 0.0,
         wheel_torque_max_nm: torque_nm,
         motor_gain_nms_per_rad: 500.0,
+        edge: None,
     }
 }
 
