@@ -29,32 +29,9 @@ fn every_reason_code_is_documented_in_the_monitor_state_msg() {
     ];
     let mut codes: Vec<&str> = faults.iter().map(|f| f.code()).collect();
     codes.push("monitor_disabled");
-    // The core's (rollguard_core::Reason::code), in the order it lists them.
-    codes.extend([
-        "safeable",
-        "command_recoverable",
-        "command_unrecoverable",
-        "command_limited",
-        "unrecoverable",
-        "cannot_stop_on_slope",
-        "drive_under_cg",
-        "risk_lowering",
-        "release_hold",
-        "acceleration_limited",
-        "non_finite_input",
-        "out_of_range_input",
-        "stale_state",
-        "clock_went_backwards",
-        "command_saturated",
-        "command_refused",
-        "paper_safeable",
-        "paper_critical",
-        "paper_unsafe",
-        "paper_hold",
-        "baseline_pass",
-        "baseline_limited",
-        "baseline_stopped",
-    ]);
+    // Every one the core has (`Reason::CODES`), so a new reason cannot
+    // be left out of the .msg.
+    codes.extend(rollguard_core::Reason::CODES);
     for code in codes {
         assert!(
             MSG.contains(&format!("\"{code}\"")),

@@ -63,9 +63,7 @@ pub fn figures_by(
         s.runs += 1;
         s.rollovers += usize::from(r.result.rolled);
         s.intervention += r.result.intervention_fraction;
-        for (t, n) in s.by_reason.iter_mut().zip(&r.result.intervening_by_reason) {
-            *t += n;
-        }
+        crate::campaign::add_tally(&mut s.by_reason, &r.result.intervening_by_reason);
         if let Some(o) = off.get(&r.trial).filter(|o| !o.rolled) {
             s.distance_m += r.result.distance_m;
             s.distance_off_m += o.distance_m;

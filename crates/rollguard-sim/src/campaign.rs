@@ -265,15 +265,23 @@ pub fn progress_kept(run: &TrialResult, off: &TrialResult) -> ProgressKept {
     }
 }
 
+/// Adds a per-reason tally into another, element by element.
+pub fn add_tally(
+    into: &mut [u64; rollguard_core::REASON_KINDS],
+    tally: &[u64; rollguard_core::REASON_KINDS],
+) {
+    for (s, n) in into.iter_mut().zip(tally) {
+        *s += n;
+    }
+}
+
 /// Sums per-reason tallies element by element.
 pub fn sum_tallies<'a>(
     tallies: impl Iterator<Item = &'a [u64; rollguard_core::REASON_KINDS]>,
 ) -> [u64; rollguard_core::REASON_KINDS] {
     let mut sum = [0; rollguard_core::REASON_KINDS];
     for t in tallies {
-        for (s, n) in sum.iter_mut().zip(t) {
-            *s += n;
-        }
+        add_tally(&mut sum, t);
     }
     sum
 }
