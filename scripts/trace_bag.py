@@ -57,7 +57,7 @@ def main() -> int:
                     f" odom ({v:+.2f},{w:+.2f}) gyro ({gx:+.2f},{gy:+.2f},{gz:+.2f})"
                     f" f_z {fz:5.1f} tilt {last['tilt']:5.1f} {m.safety_class:9s}"
                     f" {m.action:5s} now {m.index_now:.2f} peak {m.peak_index:.2f}"
-                    f" {m.peak_side:5s} {m.reason_code}"
+                    f" {m.peak_side:5s} outpk {m.output_peak_index:.2f} {m.reason_code}"
                 )
     if shown == 0:
         print(f"no /rollguard/state message between {t0} and {t1} s", file=sys.stderr)
