@@ -137,6 +137,16 @@ pub enum Reason {
     /// `RISK_LOWERING_MIN_DROP` lower than the stop's (turning away from
     /// the side the slope loads, say); passed.
     RiskLowering,
+    /// Unsafe state (no stop is guaranteed to stay under the limit, though
+    /// friction could stop it), and turning as the command asks lowers the
+    /// worst static index within `TURN_LOOKAHEAD_S` (a chassis facing down
+    /// a slope steeper than its front holds, turning across it): the stop
+    /// (the controlled stop's speed, or the drive-under-CG speed-up's)
+    /// keeps the command's turn. Braking a straight line there kept the
+    /// nose downhill until a crest pitched it over, where the unmonitored
+    /// turn stayed upright (the fold campaign, field trials 277, 328, 376
+    /// and 411 with `trials = 130`).
+    SteeredStop,
     /// A recent intervention is held so that it does not flap.
     ReleaseHold,
     /// The command passes, with its speed change limited to the
@@ -197,7 +207,7 @@ pub enum Reason {
 }
 
 /// How many kinds of [`Reason`] there are (distinct [`Reason::code`]s).
-pub const REASON_KINDS: usize = 23;
+pub const REASON_KINDS: usize = 24;
 
 impl Reason {
     /// Every kind's code, in the order of [`Reason::kind_index`]: a tally
@@ -226,6 +236,7 @@ impl Reason {
         "baseline_pass",
         "baseline_limited",
         "baseline_stopped",
+        "steered_stop",
     ];
 
     /// This reason's kind, `0..REASON_KINDS` (the numbers riding along
@@ -255,6 +266,7 @@ impl Reason {
             Reason::BaselinePass => 20,
             Reason::BaselineLimited => 21,
             Reason::BaselineStopped => 22,
+            Reason::SteeredStop => 23,
         }
     }
 
@@ -349,6 +361,7 @@ impl core::fmt::Display for Reason {
             Reason::Unrecoverable => f.write_str("unsafe: no stop is guaranteed to stay under the limit; braking"),
             Reason::CannotStopOnSlope => f.write_str("unsafe: terrain friction cannot guarantee a stop on this slope; braking"),
             Reason::RiskLowering => f.write_str("unsafe, but the command's worst case is no worse than stopping now and it ends at a lower index; passed"),
+            Reason::SteeredStop => f.write_str("unsafe: no stop is guaranteed to stay under the limit; braking, but turning as commanded, which lowers the worst static index"),
             Reason::DriveUnderCg => f.write_str("unsafe: braking would pitch the vehicle over its leading axle; speeding up toward the command, no turn, to bring the wheels under the centre of gravity"),
             Reason::ReleaseHold => f.write_str("holding a recent intervention (release hold)"),
             Reason::AccelerationLimited => f.write_str("passed with its speed change limited so the vehicle cannot pitch over"),

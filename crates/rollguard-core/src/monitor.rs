@@ -44,6 +44,25 @@ pub const YAW_RATE_MAX_RADPS: f64 = 35.0;
 /// over one period (a few degrees of heading) can show its gain.
 pub const RISK_LOWERING_MIN_DROP: f64 = 0.001;
 
+/// How many times the steered stop (`Reason::SteeredStop`) halves the
+/// command's turn looking for one whose sweep lowers the worst static
+/// index (a turn of 2 rad/s is tried down to 0.25 rad/s).
+pub const STEERED_STOP_HALVINGS: usize = 3;
+
+/// Headings sampled along a steered stop's sweep (every 11° of a 90°
+/// sweep; the index is a sum of sines and cosines of the heading, so it
+/// cannot peak far above its samples that close together).
+pub const TURN_SWEEP_SAMPLES: usize = 8;
+
+/// How long the command's turn is held in the sweep a steered stop is
+/// judged over (`Reason::SteeredStop`), s: a turn of 0.1 rad/s moves the
+/// heading by 6°, enough to show its change of load against
+/// [`RISK_LOWERING_MIN_DROP`]. Half a second let a mast Husky facing uphill
+/// on 22.7° keep a 1.9 rad/s turn that its program then carried on down to
+/// the fall line, where it pitched over (field trial 104; off rolls too);
+/// with a second the turn is halved and the run stays upright (1.6°).
+pub const TURN_LOOKAHEAD_S: f64 = 1.0;
+
 /// What the platform's sensors say now.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MeasuredState {
@@ -1102,6 +1121,26 @@ impl<M: MotionModel> Monitor<M> {
             {
                 (1.0, Reason::RiskLowering, cand)
             }
+            // No stop passes but friction could stop it, and the command
+            // turns the chassis where the slope loads it less (a nose
+            // facing down a slope its front cannot hold, turning across):
+            // the stop keeps that turn. Braking straight held the nose
+            // downhill until a crest pitched it over where the unmonitored
+            // turn stayed upright (`Reason::SteeredStop`). Not where
+            // friction cannot stop it: there neither tube says anything
+            // (`past_the_friction_limit_no_command_passes_as_risk_lowering`).
+            (Class::Unsafe, Some(b))
+                if b.stoppable && self.steered_stop(scene, stop, cmd).is_some() =>
+            {
+                // (A few static indices, computed again here rather than
+                // carried out of the guard.)
+                stop = self.steered_stop(scene, stop, cmd).unwrap_or(stop);
+                (
+                    0.0,
+                    Reason::SteeredStop,
+                    self.command_tube(scene, state.twist, stop),
+                )
+            }
             (_, Some(b)) => (
                 0.0,
                 if b.stoppable {
@@ -1169,7 +1208,7 @@ impl<M: MotionModel> Monitor<M> {
         if scale >= 1.0 && shaped && !matches!(reason, Reason::ReleaseHold | Reason::RiskLowering) {
             reason = Reason::AccelerationLimited;
         }
-        if scale <= 0.0 && recovery.is_some() {
+        if scale <= 0.0 && recovery.is_some() && reason != Reason::SteeredStop {
             reason = Reason::DriveUnderCg;
         }
         let action = if scale >= 1.0 {
@@ -1207,6 +1246,65 @@ impl<M: MotionModel> Monitor<M> {
     /// Bisection for the largest λ whose blend of the controlled stop and
     /// the command passes; only verified values are returned (λ = 0 is the
     /// stop, known to pass in a critical state).
+    /// Whether `steered` (the stop's speed with a turn) lowers the worst
+    /// static index where no stop passes: at every heading of its sweep (the
+    /// turn held for [`TURN_LOOKAHEAD_S`], then braked at the guaranteed yaw
+    /// deceleration; [`TURN_SWEEP_SAMPLES`] of them) the index with its own
+    /// lateral load v·ω is no higher than the straight stop's here, and at
+    /// the sweep's end at least [`RISK_LOWERING_MIN_DROP`] lower. Both carry
+    /// the same tilt-rate and observer loads. The yaw-energy margin is left
+    /// out: it is the same whichever way the chassis turns, and past the
+    /// limit already it refuses every turn, which leaves the nose where the
+    /// slope loads it most. The sweep is what keeps a fast turn out: judged
+    /// at one heading, a 2 rad/s turn of a mast Husky on 24.7° looked
+    /// lower half a second on, then carried it across the slope and over
+    /// its side (the fold campaign, trial 592).
+    fn turn_unloads(&self, scene: &Scene, stop: Twist, steered: Twist) -> bool {
+        let w = steered.w_radps;
+        let alpha = self.platform.limits.yaw_brake_decel_radps2;
+        if w == 0.0 || !w.is_finite() || alpha.is_nan() || alpha <= 0.0 {
+            return false;
+        }
+        let (here, _) = scene.index_now(stop.v_mps, 0.0);
+        if !here.is_finite() {
+            return false;
+        }
+        // The heading the turn sweeps: held for the lookahead, then braked
+        // to a stop at the guaranteed yaw deceleration.
+        let sweep_rad = w * TURN_LOOKAHEAD_S + w * w.abs() / (2.0 * alpha);
+        let mut ahead = *scene;
+        for k in 1..=TURN_SWEEP_SAMPLES {
+            ahead.heading_rad =
+                scene.heading_rad + sweep_rad * k as f64 / TURN_SWEEP_SAMPLES as f64;
+            let (there, _) = ahead.index_now(steered.v_mps, w);
+            let drop = if k == TURN_SWEEP_SAMPLES {
+                RISK_LOWERING_MIN_DROP
+            } else {
+                0.0
+            };
+            if there.is_nan() || there > here - drop {
+                return false;
+            }
+        }
+        true
+    }
+
+    /// The stop keeping the command's turn, `(stop.v, cmd.w)`, or that turn
+    /// halved up to [`STEERED_STOP_HALVINGS`] times, the largest whose sweep
+    /// lowers the worst static index ([`Self::turn_unloads`]); `None` where
+    /// none does.
+    fn steered_stop(&self, scene: &Scene, stop: Twist, cmd: Twist) -> Option<Twist> {
+        let mut w = cmd.w_radps;
+        for _ in 0..=STEERED_STOP_HALVINGS {
+            let steered = Twist::new(stop.v_mps, w);
+            if self.turn_unloads(scene, stop, steered) {
+                return Some(steered);
+            }
+            w *= 0.5;
+        }
+        None
+    }
+
     fn largest_safe_scale(
         &self,
         scene: &Scene,

@@ -797,6 +797,39 @@ fn in_an_unsafe_state_a_turn_that_lowers_the_risk_passes_and_one_that_raises_it_
     }
 }
 
+/// Regression (the fold campaign, field trials 277, 328, 376 and 411 with
+/// `trials = 130`): where no stop stays under the limit but friction can
+/// stop the vehicle, the stop braked in a straight line and held a nose
+/// that the slope overloads facing downhill; the unmonitored runs turned
+/// across the slope and stayed upright. The stop now keeps the command's
+/// turn where the headings it sweeps load the chassis less
+/// (`Reason::SteeredStop`), and still brakes straight where the turn would
+/// swing the nose onto the fall line.
+#[test]
+fn where_no_stop_passes_the_stop_keeps_a_turn_off_the_fall_line_not_one_onto_it() {
+    for mode in [Mode::Brake, Mode::Limit] {
+        // Facing straight down 48° (front 0.819 at rest, past ρ_max = 0.8):
+        // either turn leaves the fall line.
+        for w in [0.5, -0.5] {
+            let mut m = husky_on_grip(mode, 1.5);
+            let d = m.step(0.0, &state(48.0, 0.0, 0.0, 0.0, 0.0), Twist::new(0.0, w));
+            assert_eq!(d.class, Class::Unsafe, "{mode:?} {w}: {d:?}");
+            assert_eq!(d.reason, Reason::SteeredStop, "{mode:?} {w}: {d:?}");
+            assert_eq!(d.output, Twist::new(0.0, w), "{mode:?} {w}: {d:?}");
+        }
+        // 10° off it and moving: a turn back onto it is braked straight.
+        let mut m = husky_on_grip(mode, 1.5);
+        let d = m.step(
+            0.0,
+            &state(48.0, 10.0, 0.3, 0.0, 0.0),
+            Twist::new(0.3, -0.5),
+        );
+        assert_eq!(d.reason, Reason::Unrecoverable, "{mode:?}: {d:?}");
+        assert_eq!(d.output.w_radps, 0.0, "{mode:?}: {d:?}");
+        assert!(d.output.v_mps < 0.3, "{mode:?}: {d:?}");
+    }
+}
+
 /// Regression (paper-40deg at four rotations, trial 79, brake mode, while
 /// `risk_lowering` compared tubes that friction could not stop): with no
 /// stop guaranteed neither tube reaches a standstill, both end after
@@ -1081,7 +1114,9 @@ fn no_speed_up_where_friction_cannot_guarantee_a_stop() {
 /// premise, that even holding speed loads the leading end past the limit,
 /// was tested at the ramps' 0.72 aim. It is now tested at ρ_max (over the
 /// same headings the ramp may sweep, here within a few degrees of its own,
-/// since it barely turns): the output is the stop.
+/// since it barely turns): the output is the stop. (It keeps the
+/// command's turn away from the fall line, `Reason::SteeredStop`, in
+/// place: random-slopes trial 179 stays upright either way, 0.1° of tilt.)
 #[test]
 fn a_creeping_vehicle_within_its_limit_is_stopped_not_sped_up() {
     for mode in [Mode::Brake, Mode::Limit] {
@@ -1092,8 +1127,12 @@ fn a_creeping_vehicle_within_its_limit_is_stopped_not_sped_up() {
             Twist::new(1.68, -3.37),
         );
         assert_ne!(d.reason, Reason::DriveUnderCg, "{mode:?}: {d:?}");
+        assert!(d.output.v_mps <= 0.001, "{mode:?}: {d:?}");
         assert!(
-            d.output.v_mps <= 0.001 && d.output.w_radps == 0.0,
+            d.output.w_radps == 0.0
+                || (d.reason == Reason::SteeredStop
+                    && d.output.w_radps < 0.0
+                    && d.output.w_radps >= -3.37),
             "{mode:?}: {d:?}"
         );
     }

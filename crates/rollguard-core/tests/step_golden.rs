@@ -329,6 +329,7 @@ fn step_decisions_match_the_golden_bit_for_bit() {
         "cannot_stop_on_slope",
         "drive_under_cg",
         "risk_lowering",
+        "steered_stop",
         "release_hold",
         "acceleration_limited",
         "command_saturated",

@@ -321,6 +321,47 @@ fn field_slice_over_folds_in_the_ground_never_rolls_monitored() {
     );
 }
 
+/// Regression (the fold campaign at 910 runs: `trials = 130` per platform,
+/// folds 1.2-3 m out, 2026-12-18): limit mode braked tall-payload Huskies
+/// in a straight line where no stop passed (a UR5e reaching forward, front
+/// tip 14.6 deg, over a 13 deg crest; a mast on 22 deg), holding the nose
+/// down the slope until it pitched over; the unmonitored runs of 376 and
+/// 411 turned across and stayed upright. The stop now keeps the command's
+/// turn where the headings it sweeps lower the worst static index
+/// (`Reason::SteeredStop`). Judged at one heading half a second on, a
+/// 2 rad/s turn of a mast Husky on 24.7 deg looked lower and carried it
+/// over its side (592). 277, 328 and 592 roll unmonitored; brake and limit
+/// must not roll any, and limit must have steered.
+#[test]
+fn near_folds_a_stop_that_keeps_the_commands_turn_off_the_fall_line_never_rolls() {
+    let text = include_str!("../../../scenarios/field.toml")
+        .replacen(
+            "start_grip_margin = 0.1",
+            "start_grip_margin = 0.1\nedge_distance_m = [1.2, 3.0]\nedge_fold_deg = [-15.0, 15.0]",
+            1,
+        )
+        .replacen("trials = 30 ", "trials = 130 ", 1);
+    let mut s = Scenario::parse("field.toml", &text).unwrap();
+    assert_eq!(s.trials.len(), 910, "field.toml changed; update this slice");
+    s.trials
+        .retain(|t| [277, 328, 376, 411, 592].contains(&t.index));
+    let modes = [
+        MonitorChoice::Off,
+        MonitorChoice::Brake,
+        MonitorChoice::Limit,
+    ];
+    let r = run_campaign(&s, &modes, 2, &|_, _| {}).unwrap();
+    let sum = summarize(&r, &modes);
+    print_summary(&sum);
+    only_unmonitored_rolls(&sum);
+    let steered = rollguard_core::Reason::SteeredStop.kind_index();
+    let limit = sum.iter().find(|m| m.mode == MonitorChoice::Limit).unwrap();
+    assert!(
+        limit.intervening_by_reason[steered] > 0,
+        "limit mode never kept the turn: the slice no longer tests the steered stop"
+    );
+}
+
 /// `s` run off, brake and limit: off rolls at least once (else the slice
 /// tests nothing), brake and limit never.
 fn unmonitored_rolls_and_the_monitor_never_does(s: &Scenario) {
