@@ -714,7 +714,7 @@ def check_services(role: Role, stack, feeder, figures):
     if get(["rho_max"])[0].double_value != 0.7:
         fail("parameters: rho_max did not read back 0.7")
     figures["params_refusal"] = bad.reason
-    # Disabled: a hard turn on a 43 deg side slope (braked in check_slope)
+    # Disabled: a hard turn on a 43 deg side slope (braked or limited in check_slope)
     # passes unchanged.
     r = call(role, SetBool, f"{node}/enable", SetBool.Request(data=False), "enable false")
     if not r.success or "pass unchanged" not in r.message:
@@ -725,7 +725,11 @@ def check_services(role: Role, stack, feeder, figures):
                lambda: f"disabled: the hard turn never passed; outputs {[(o[3], o[4]) for o in stack.outs_since(t0)][-5:]}")
     r = call(role, SetBool, f"{node}/enable", SetBool.Request(data=True), "enable true")
     t1 = time.monotonic()
-    wait_until(lambda: any(o[4] == 0.0 for o in stack.outs_since(t1 + 0.05)), 5.0, lambda: "enabled again: never braked")
+    # Monitored again, the hard turn is braked or limited: where turning
+    # unloads the side, the stop keeps part of it (steered_stop; check_slope
+    # settles at half of it, 1.0 rad/s).
+    wait_until(lambda: any(o[4] <= 1.0 for o in stack.outs_since(t1 + 0.05)), 5.0,
+               lambda: f"enabled again: the hard turn still passed; outputs {[(o[3], o[4]) for o in stack.outs_since(t1)][-5:]}")
     figures["enable_service_round_trip_s"] = round(time.monotonic() - t0, 2)
     feeder.platform("main", 0.5, 0.2, cmd=lambda k: (0.5, 0.2))
 
