@@ -145,7 +145,10 @@ pub enum Reason {
     /// keeps the command's turn. Braking a straight line there kept the
     /// nose downhill until a crest pitched it over, where the unmonitored
     /// turn stayed upright (the fold campaign, field trials 277, 328, 376
-    /// and 411 with `trials = 130`).
+    /// and 411 with `trials = 130`). Also in a critical state (the command
+    /// fails, the straight stop passes) where the turning stop's own tube
+    /// passes: braking straight there dropped the turn the unsafe ticks
+    /// before had kept, and the nose lingered near the fall line (trial 586).
     SteeredStop,
     /// A recent intervention is held so that it does not flap.
     ReleaseHold,
@@ -361,7 +364,7 @@ impl core::fmt::Display for Reason {
             Reason::Unrecoverable => f.write_str("unsafe: no stop is guaranteed to stay under the limit; braking"),
             Reason::CannotStopOnSlope => f.write_str("unsafe: terrain friction cannot guarantee a stop on this slope; braking"),
             Reason::RiskLowering => f.write_str("unsafe, but the command's worst case is no worse than stopping now and it ends at a lower index; passed"),
-            Reason::SteeredStop => f.write_str("unsafe: no stop is guaranteed to stay under the limit; braking, but turning as commanded, which lowers the worst static index"),
+            Reason::SteeredStop => f.write_str("braking, but turning as commanded (or a part of it), which lowers the worst static index: the command fails, and braking straight would hold the side the slope loads most"),
             Reason::DriveUnderCg => f.write_str("unsafe: braking would pitch the vehicle over its leading axle; speeding up toward the command, no turn, to bring the wheels under the centre of gravity"),
             Reason::ReleaseHold => f.write_str("holding a recent intervention (release hold)"),
             Reason::AccelerationLimited => f.write_str("passed with its speed change limited so the vehicle cannot pitch over"),

@@ -63,6 +63,25 @@ pub const TURN_SWEEP_SAMPLES: usize = 8;
 /// with a second the turn is halved and the run stays upright (1.6°).
 pub const TURN_LOOKAHEAD_S: f64 = 1.0;
 
+/// How fast a straight stop's heading drifts while it brakes, rad/s
+/// (2.25°/s), as [`Monitor`]'s steered stop reckons it: a turn whose sweep
+/// loads the chassis no more than the worst heading the straight stop may
+/// drift to over its own duration is no worse on the way than braking
+/// straight. Measured in the fold campaign's trial 586 (from the /tf yaw
+/// of `rollguard sim --trial 586 --monitor limit --log`): a mast Husky
+/// braking straight, its nose 8° off the fall line of 22.5°, drifted 1.8°
+/// in 0.8 s. Its stop from 0.73 m/s at the 0.15 m/s² its front allows takes
+/// 4.9 s, 11° at that rate. Without the drift, a turn that crossed the fall
+/// line on its way across (0.007 higher there) was refused, and the nose
+/// was held by the line until a crest pitched it over; unmonitored the
+/// turn carried it across. A vehicle at rest does not drift: there a turn
+/// through the line is still refused.
+pub const STOP_HEADING_DRIFT_RATE_RADPS: f64 = 2.25 * core::f64::consts::PI / 180.0;
+
+/// The most a straight stop's heading is reckoned to drift, rad (10°): the
+/// sweep of a turn may cross the fall line only where it lies this close.
+pub const STOP_HEADING_DRIFT_MAX_RAD: f64 = 10.0 * core::f64::consts::PI / 180.0;
+
 /// What the platform's sensors say now.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MeasuredState {
@@ -1094,19 +1113,33 @@ impl<M: MotionModel> Monitor<M> {
         let (mut scale, mut reason, mut out_tube) = match (class, brake) {
             (Class::Safeable, _) => (1.0, Reason::Safeable, cand),
             (Class::Critical, _) if cand_ok => (1.0, Reason::CommandRecoverable, cand),
-            (Class::Critical, Some(b)) if self.settings.mode == Mode::Limit => {
-                let (s, t) = self.largest_safe_scale(scene, state.twist, stop, cmd, b);
-                (
-                    s,
-                    if s > 0.0 {
-                        Reason::CommandLimited
-                    } else {
-                        Reason::CommandUnrecoverable
-                    },
-                    t,
-                )
+            // The command fails but the stop passes. Where a turn (the
+            // command's, or a part of it) lowers the worst static index and
+            // its own tube passes, the stop keeps it: braking straight there
+            // dropped the turn the unsafe ticks before had kept, and the
+            // release after a stop scaled it with the speed, so the nose
+            // lingered near the fall line (the fold campaign, trial 586).
+            (Class::Critical, Some(b)) => {
+                let (base, base_tube, steered) =
+                    match self.passing_steered_stop(scene, state.twist, stop, cmd) {
+                        Some((s, t)) => (s, t, true),
+                        None => (stop, b, false),
+                    };
+                stop = base;
+                let (s, t) = if self.settings.mode == Mode::Limit {
+                    self.largest_safe_scale(scene, state.twist, stop, cmd, base_tube)
+                } else {
+                    (0.0, base_tube)
+                };
+                let reason = if s > 0.0 {
+                    Reason::CommandLimited
+                } else if steered {
+                    Reason::SteeredStop
+                } else {
+                    Reason::CommandUnrecoverable
+                };
+                (s, reason, t)
             }
-            (Class::Critical, Some(b)) => (0.0, Reason::CommandUnrecoverable, b),
             // No stop is safe: a command whose worst case is no worse than
             // stopping now and that ends lower (the same tube maths) is the
             // better of the two, so it passes. Only where friction can stop
@@ -1269,6 +1302,14 @@ impl<M: MotionModel> Monitor<M> {
         if !here.is_finite() {
             return false;
         }
+        // The straight stop holds its heading only as well as a braking
+        // skid does: what it may load is the worst within that drift.
+        let drift_rad = (STOP_HEADING_DRIFT_RATE_RADPS * scene.ramps.stop_duration_s(stop.v_mps))
+            .min(STOP_HEADING_DRIFT_MAX_RAD);
+        let held = worst_within_drift(scene, stop.v_mps, drift_rad).max(here);
+        if held.is_nan() {
+            return false;
+        }
         // The heading the turn sweeps: held for the lookahead, then braked
         // to a stop at the guaranteed yaw deceleration.
         let sweep_rad = w * TURN_LOOKAHEAD_S + w * w.abs() / (2.0 * alpha);
@@ -1277,12 +1318,14 @@ impl<M: MotionModel> Monitor<M> {
             ahead.heading_rad =
                 scene.heading_rad + sweep_rad * k as f64 / TURN_SWEEP_SAMPLES as f64;
             let (there, _) = ahead.index_now(steered.v_mps, w);
-            let drop = if k == TURN_SWEEP_SAMPLES {
-                RISK_LOWERING_MIN_DROP
+            // On the way no higher than the straight stop may drift to; at
+            // the end lower than it is now.
+            let bound = if k == TURN_SWEEP_SAMPLES {
+                here - RISK_LOWERING_MIN_DROP
             } else {
-                0.0
+                held
             };
-            if there.is_nan() || there > here - drop {
+            if there.is_nan() || there > bound {
                 return false;
             }
         }
@@ -1294,11 +1337,42 @@ impl<M: MotionModel> Monitor<M> {
     /// lowers the worst static index ([`Self::turn_unloads`]); `None` where
     /// none does.
     fn steered_stop(&self, scene: &Scene, stop: Twist, cmd: Twist) -> Option<Twist> {
+        self.first_steered(scene, stop, cmd, Some)
+    }
+
+    /// [`Self::steered_stop`] where the straight stop passes too: the
+    /// largest of its turns whose own tube passes, with that tube (only
+    /// what the check vouches for is output from a recoverable state).
+    fn passing_steered_stop(
+        &self,
+        scene: &Scene,
+        start: Twist,
+        stop: Twist,
+        cmd: Twist,
+    ) -> Option<(Twist, TubeResult)> {
+        self.first_steered(scene, stop, cmd, |steered| {
+            let t = self.command_verdict(scene, start, steered);
+            t.ok(self.settings.rho_max).then_some((steered, t))
+        })
+    }
+
+    /// The first of the stop's turns (the command's, then halved up to
+    /// [`STEERED_STOP_HALVINGS`] times) whose sweep lowers the worst static
+    /// index and that `accept` takes.
+    fn first_steered<R>(
+        &self,
+        scene: &Scene,
+        stop: Twist,
+        cmd: Twist,
+        mut accept: impl FnMut(Twist) -> Option<R>,
+    ) -> Option<R> {
         let mut w = cmd.w_radps;
         for _ in 0..=STEERED_STOP_HALVINGS {
             let steered = Twist::new(stop.v_mps, w);
             if self.turn_unloads(scene, stop, steered) {
-                return Some(steered);
+                if let Some(r) = accept(steered) {
+                    return Some(r);
+                }
             }
             w *= 0.5;
         }
@@ -1390,6 +1464,35 @@ impl<M: MotionModel> Monitor<M> {
 
 /// A plausible IMU specific-force sample: finite, each axis within
 /// [`SPECIFIC_FORCE_MAX_MPS2`].
+/// The worst static index (no turn, at speed `v_mps`) over the headings
+/// within `drift_rad` of the scene's: nine evenly spaced, and each of the
+/// four headings where one tip line's slope load peaks (facing down, up and
+/// across) that lies within the drift.
+fn worst_within_drift(scene: &Scene, v_mps: f64, drift_rad: f64) -> f64 {
+    let mut at = *scene;
+    let mut worst = f64::NEG_INFINITY;
+    let mut try_heading = |h: f64| {
+        at.heading_rad = h;
+        let (i, _) = at.index_now(v_mps, 0.0);
+        if i.is_nan() || i > worst {
+            worst = i;
+        }
+    };
+    for k in -4i32..=4 {
+        try_heading(scene.heading_rad + drift_rad * f64::from(k) / 4.0);
+    }
+    let half_pi = core::f64::consts::FRAC_PI_2;
+    for quarter in -2i32..=2 {
+        let peak = half_pi * f64::from(quarter);
+        // The same heading seen from the scene's, wrapped to [−π, π].
+        let d = crate::math::atan2(sin(peak - scene.heading_rad), cos(peak - scene.heading_rad));
+        if d.abs() <= drift_rad {
+            try_heading(scene.heading_rad + d);
+        }
+    }
+    worst
+}
+
 fn check_specific_force(stamp_s: f64, f_body_mps2: [f64; 3]) -> Result<(), Reason> {
     if !stamp_s.is_finite() || f_body_mps2.iter().any(|x| !x.is_finite()) {
         return Err(Reason::NonFinite(Field::SpecificForce));

@@ -312,6 +312,19 @@ impl Ramps {
         (end_safe < self.accel_max_mps2).then(|| end_safe.max(0.1 * self.brake_decel_mps2))
     }
 
+    /// How long the controlled stop takes from `v_mps`, s: at its rate
+    /// ([`Self::stop_rate_mps2`]), or at the platform's own acceleration
+    /// limit where that braking is end-safe. 0 at rest or for a rate that is
+    /// not positive.
+    pub fn stop_duration_s(&self, v_mps: f64) -> f64 {
+        let rate = self.stop_rate_mps2(v_mps).unwrap_or(self.accel_max_mps2);
+        if rate > 0.0 && v_mps.is_finite() {
+            v_mps.abs() / rate
+        } else {
+            0.0
+        }
+    }
+
     /// The controlled stop: (0, 0) where the platform's own braking is
     /// end-safe, else the start's `stop_from_mps` ramped one step toward
     /// zero at the stop's rate; no turn either way. Its speed lies between zero and the
@@ -451,18 +464,17 @@ impl Ramps {
     }
 }
 
-/// `stop + λ·(cmd − stop)`: λ = 1 is the command, λ = 0 the controlled
-/// stop. The stop turns at zero, so the turn rate is λ·ω exactly; the speed
-/// moves from the stop's toward the command's (when the command asks for
-/// less speed than the stop's ramp, the ramp's is kept: slower would brake
-/// harder than the end index allows).
+/// `stop + λ·(cmd − stop)`: λ = 1 is the command, λ = 0 the stop (the
+/// controlled stop, which turns at zero, so the turn rate is λ·ω exactly;
+/// or a stop that keeps a part of the command's turn, from which the turn
+/// rises to the command's as the speed does).
 pub(crate) fn blend(stop: Twist, cmd: Twist, lambda: f64) -> Twist {
     if lambda >= 1.0 {
         return cmd;
     }
     Twist {
         v_mps: stop.v_mps + lambda * (cmd.v_mps - stop.v_mps),
-        w_radps: lambda * cmd.w_radps,
+        w_radps: stop.w_radps + lambda * (cmd.w_radps - stop.w_radps),
     }
 }
 
@@ -665,5 +677,10 @@ mod tests {
         assert_eq!(blend(stop, cmd, 1.0), cmd);
         let half = blend(stop, cmd, 0.5);
         assert!((half.v_mps - 0.95).abs() < 1e-12 && (half.w_radps - 1.0).abs() < 1e-12);
+        // From a stop that keeps half the turn, the turn runs from it.
+        let steered = Twist::new(0.9, 1.0);
+        assert_eq!(blend(steered, cmd, 0.0), steered);
+        let quarter = blend(steered, cmd, 0.25);
+        assert!((quarter.v_mps - 0.925).abs() < 1e-12 && (quarter.w_radps - 1.25).abs() < 1e-12);
     }
 }

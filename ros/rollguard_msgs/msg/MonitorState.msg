@@ -53,9 +53,9 @@ float64 time_to_limit_s
 # would pitch the vehicle over its leading axle: the speed rises toward
 # the command, no turn, to bring the wheels under the centre of gravity),
 # "risk_lowering" (unsafe, but the command's worst case is no worse than
-# stopping and it ends at a lower index: passed), "steered_stop" (unsafe:
-# braking, but keeping the command's turn, which lowers the worst static
-# index), "release_hold",
+# stopping and it ends at a lower index: passed), "steered_stop" (the
+# command fails: braking, but keeping the command's turn or a part of it,
+# which lowers the worst static index), "release_hold",
 # "acceleration_limited", "non_finite_input", "out_of_range_input",
 # "stale_state", "clock_went_backwards", "command_saturated",
 # "command_refused", in paper mode "paper_safeable", "paper_critical",
