@@ -16,7 +16,8 @@
 //!   nearer the line;
 //! - in a critical state (the command fails, the straight stop passes) the
 //!   stop keeps that turn too where its own tube passes, and limit mode
-//!   blends from it, so the turn is no longer scaled with the speed.
+//!   blends from it (its bisection and its release after a stop alike), so
+//!   the turn is no longer scaled with the speed.
 //!
 //! On the calibrated field platform (its error bounds and worst-case CG
 //! are what make the turn's tube fail).
@@ -46,9 +47,13 @@ fn mast(mode: Mode) -> Monitor {
 /// 22° rolling at 0.73 m/s (trial 586's speed), `heading_deg` from the
 /// fall line.
 fn on_22_deg(heading_deg: f64, t_s: f64) -> MeasuredState {
+    on(22.0, heading_deg, 0.73, t_s)
+}
+
+fn on(slope_deg: f64, heading_deg: f64, v_mps: f64, t_s: f64) -> MeasuredState {
     MeasuredState {
-        twist: Twist::new(0.73, 0.0),
-        attitude: Attitude::new(22f64.to_radians(), heading_deg.to_radians()),
+        twist: Twist::new(v_mps, 0.0),
+        attitude: Attitude::new(slope_deg.to_radians(), heading_deg.to_radians()),
         stamp_s: t_s,
     }
 }
@@ -91,4 +96,25 @@ fn a_turn_that_ends_nearer_the_fall_line_is_still_braked_straight() {
             assert_eq!(d.output.w_radps, 0.0, "{d:?}");
         }
     }
+}
+
+#[test]
+fn limit_modes_release_after_a_stop_keeps_the_steered_stops_turn() {
+    // On 24° no stop passes: the steered stop (0.727, 0.5), λ = 0. A tick
+    // later on 22° the state is critical; the release cap holds λ to 0.04,
+    // which from the straight stop would turn at 0.04 rad/s.
+    let cmd = Twist::new(0.8, 1.0);
+    let mut m = mast(Mode::Limit);
+    let first = m.step(0.0, &on(24.0, 8.0, 0.73, 0.0), cmd);
+    assert_eq!(first.class, Class::Unsafe, "{first:?}");
+    assert_eq!(first.reason, Reason::SteeredStop, "{first:?}");
+    assert_eq!(first.output, Twist::new(0.727, 0.5), "{first:?}");
+    let s = on(22.0, 8.0, 0.727, 0.02);
+    let before = m.clone();
+    let d = m.step(0.02, &s, cmd);
+    assert_eq!(d.class, Class::Critical, "{d:?}");
+    assert_eq!(d.reason, Reason::ReleaseHold, "{d:?}");
+    assert!((d.limit_scale - 0.04).abs() < 1e-9, "{d:?}");
+    assert!(d.output.w_radps >= 0.5, "{d:?}");
+    assert!(before.assess_command(0.02, &s, d.output).ok, "{d:?}");
 }
