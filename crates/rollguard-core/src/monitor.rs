@@ -1302,30 +1302,41 @@ impl<M: MotionModel> Monitor<M> {
         if !here.is_finite() {
             return false;
         }
-        // The straight stop holds its heading only as well as a braking
-        // skid does: what it may load is the worst within that drift.
-        let drift_rad = (STOP_HEADING_DRIFT_RATE_RADPS * scene.ramps.stop_duration_s(stop.v_mps))
-            .min(STOP_HEADING_DRIFT_MAX_RAD);
-        let held = worst_within_drift(scene, stop.v_mps, drift_rad).max(here);
-        if held.is_nan() {
-            return false;
-        }
         // The heading the turn sweeps: held for the lookahead, then braked
         // to a stop at the guaranteed yaw deceleration.
         let sweep_rad = w * TURN_LOOKAHEAD_S + w * w.abs() / (2.0 * alpha);
-        let mut ahead = *scene;
-        for k in 1..=TURN_SWEEP_SAMPLES {
+        let index_at = |k: usize| {
+            let mut ahead = *scene;
             ahead.heading_rad =
                 scene.heading_rad + sweep_rad * k as f64 / TURN_SWEEP_SAMPLES as f64;
-            let (there, _) = ahead.index_now(steered.v_mps, w);
-            // On the way no higher than the straight stop may drift to; at
-            // the end lower than it is now.
-            let bound = if k == TURN_SWEEP_SAMPLES {
-                here - RISK_LOWERING_MIN_DROP
-            } else {
-                held
-            };
-            if there.is_nan() || there > bound {
+            ahead.index_now(steered.v_mps, w).0
+        };
+        // At the end lower than it is now (checked first: the cheapest
+        // refusal).
+        let end = index_at(TURN_SWEEP_SAMPLES);
+        if end.is_nan() || end > here - RISK_LOWERING_MIN_DROP {
+            return false;
+        }
+        // On the way no higher than the straight stop may drift to: it
+        // holds its heading only as well as a braking skid does, so what it
+        // may load is the worst within that drift (at least `here`; found
+        // only where a sample exceeds `here`).
+        let mut held: Option<f64> = None;
+        for k in 1..TURN_SWEEP_SAMPLES {
+            let there = index_at(k);
+            if there.is_nan() {
+                return false;
+            }
+            if there <= here {
+                continue;
+            }
+            let bound = *held.get_or_insert_with(|| {
+                let drift_rad = (STOP_HEADING_DRIFT_RATE_RADPS
+                    * scene.ramps.stop_duration_s(stop.v_mps))
+                .min(STOP_HEADING_DRIFT_MAX_RAD);
+                worst_within_drift(scene, stop.v_mps, drift_rad).max(here)
+            });
+            if there > bound {
                 return false;
             }
         }
