@@ -1162,18 +1162,17 @@ impl<M: MotionModel> Monitor<M> {
             // turn stayed upright (`Reason::SteeredStop`). Not where
             // friction cannot stop it: there neither tube says anything
             // (`past_the_friction_limit_no_command_passes_as_risk_lowering`).
-            (Class::Unsafe, Some(b))
-                if b.stoppable && self.steered_stop(scene, stop, cmd).is_some() =>
-            {
-                // (A few static indices, computed again here rather than
-                // carried out of the guard.)
-                stop = self.steered_stop(scene, stop, cmd).unwrap_or(stop);
-                (
-                    0.0,
-                    Reason::SteeredStop,
-                    self.command_tube(scene, state.twist, stop),
-                )
-            }
+            (Class::Unsafe, Some(b)) if b.stoppable => match self.steered_stop(scene, stop, cmd) {
+                Some(steered) => {
+                    stop = steered;
+                    (
+                        0.0,
+                        Reason::SteeredStop,
+                        self.command_tube(scene, state.twist, stop),
+                    )
+                }
+                None => (0.0, Reason::Unrecoverable, b),
+            },
             (_, Some(b)) => (
                 0.0,
                 if b.stoppable {

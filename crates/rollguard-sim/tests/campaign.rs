@@ -36,6 +36,27 @@ fn off_brake_limit(s: &Scenario) -> Vec<rollguard_sim::campaign::ModeSummary> {
     sum
 }
 
+/// scenarios/field.toml with folds in the ground `edge_distance_m` out
+/// (a TOML range) of up to 15° either way, at `trials_per_platform`.
+fn field_with_folds(edge_distance_m: &str, trials_per_platform: usize) -> Scenario {
+    let text = include_str!("../../../scenarios/field.toml")
+        .replacen(
+            "start_grip_margin = 0.1",
+            &format!(
+                "start_grip_margin = 0.1\nedge_distance_m = {edge_distance_m}\nedge_fold_deg = [-15.0, 15.0]"
+            ),
+            1,
+        )
+        .replacen("trials = 30 ", &format!("trials = {trials_per_platform} "), 1);
+    let s = Scenario::parse("field.toml", &text).unwrap();
+    assert_eq!(
+        s.trials.len(),
+        7 * trials_per_platform,
+        "field.toml changed; update this slice"
+    );
+    s
+}
+
 /// One line per mode, for the test log.
 fn print_summary(sum: &[rollguard_sim::campaign::ModeSummary]) {
     for m in sum {
@@ -282,13 +303,7 @@ fn paper_slice_with_a_real_huskys_actuation_latency_catches_the_stops_pitch_ener
 /// campaign is in README "Folds in the ground").
 #[test]
 fn field_slice_over_folds_in_the_ground_never_rolls_monitored() {
-    let text = include_str!("../../../scenarios/field.toml").replacen(
-        "start_grip_margin = 0.1",
-        "start_grip_margin = 0.1\nedge_distance_m = [1.5, 6.0]\nedge_fold_deg = [-15.0, 15.0]",
-        1,
-    );
-    let mut s = Scenario::parse("field.toml", &text).unwrap();
-    assert_eq!(s.trials.len(), 210, "field.toml changed; update this slice");
+    let mut s = field_with_folds("[1.5, 6.0]", 30);
     s.trials
         .retain(|t| [29, 121, 141, 143, 152, 205].contains(&t.index));
     let modes = [
@@ -334,25 +349,10 @@ fn field_slice_over_folds_in_the_ground_never_rolls_monitored() {
 /// must not roll any, and limit must have steered.
 #[test]
 fn near_folds_a_stop_that_keeps_the_commands_turn_off_the_fall_line_never_rolls() {
-    let text = include_str!("../../../scenarios/field.toml")
-        .replacen(
-            "start_grip_margin = 0.1",
-            "start_grip_margin = 0.1\nedge_distance_m = [1.2, 3.0]\nedge_fold_deg = [-15.0, 15.0]",
-            1,
-        )
-        .replacen("trials = 30 ", "trials = 130 ", 1);
-    let mut s = Scenario::parse("field.toml", &text).unwrap();
-    assert_eq!(s.trials.len(), 910, "field.toml changed; update this slice");
+    let mut s = field_with_folds("[1.2, 3.0]", 130);
     s.trials
         .retain(|t| [277, 328, 376, 411, 592].contains(&t.index));
-    let modes = [
-        MonitorChoice::Off,
-        MonitorChoice::Brake,
-        MonitorChoice::Limit,
-    ];
-    let r = run_campaign(&s, &modes, 2, &|_, _| {}).unwrap();
-    let sum = summarize(&r, &modes);
-    print_summary(&sum);
+    let sum = off_brake_limit(&s);
     only_unmonitored_rolls(&sum);
     let steered = rollguard_core::Reason::SteeredStop.kind_index();
     let limit = sum.iter().find(|m| m.mode == MonitorChoice::Limit).unwrap();
