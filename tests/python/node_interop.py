@@ -42,7 +42,13 @@ at 20 m/s², so the monitor's controlled stop is a visible ramp), brake mode,
      imu_0_link, then reads level ground as level and passes commands
      unchanged.
 The node's CPU use (user + system time of all its threads, from /proc) is
-reported per load phase. Tick rates come from the node's own counters in
+reported per load phase, with the time it spent in publish calls and its
+longest loop pass (both from /diagnostics). A separate probe process sleeps
+1 ms at a time and records every wake more than STALL_GAP_S late: where the
+timer's rate misses in phases 4, 5 or 8 and the probe lost at least half as
+much time in the same window, the machine stalled (a shared CI host), not
+the node, and the phase is measured once more, with a note; a second such
+miss, or a miss the probe did not see, fails. Tick rates come from the node's own counters in
 /diagnostics (`timer_ticks` over the header stamps' span).
 Prints one JSON line of figures at the end; exits non-zero on any failure.
 
@@ -97,6 +103,9 @@ RSS_GROWTH_MAX_KB = 4096
 FLOOD_HZ = 10_000
 FLOOD_S = 10.0
 IMU_FAST_HZ = 1000
+# The stall probe's threshold: a 1 ms sleep that returns more than 10 ms
+# late (half a tick) means this process got no core for that long.
+STALL_GAP_S = 0.010
 FAULT_CODES = {"no_command", "no_odometry", "no_imu", "stale_command", "stale_odometry", "stale_imu", "rejected_command"}
 
 
@@ -670,13 +679,99 @@ def tick_rates(diags):
     return d("timer_ticks") / dt, d("ticks") / dt, d("missed_ticks"), dt
 
 
-def check_tick_rate(name, diags, figures):
+class MachineStalled(Exception):
+    """A tick-rate miss that the stall probe saw too."""
+
+
+def check_tick_rate(name, diags, figures, probe, t0, t1):
+    """The timer's rate over a window [t0, t1] (monotonic) must hold.
+    Raises MachineStalled where it misses and the probe process lost at
+    least half as much time in the window; fails on any other miss."""
     timer_hz, all_hz, missed, span = tick_rates(diags)
     figures[f"{name}_timer_hz"] = round(timer_hz, 2)
     figures[f"{name}_ticks_hz"] = round(all_hz, 1)
     figures[f"{name}_missed_ticks"] = missed
-    if abs(timer_hz - RATE_HZ) > TICK_RATE_TOLERANCE * RATE_HZ:
-        fail(f"{name}: the timer ticked at {timer_hz:.2f} Hz over {span:.1f} s, not {RATE_HZ} Hz ± {100 * TICK_RATE_TOLERANCE:.0f} %")
+    a, b = diags[0][2], diags[-1][2]
+    publish_ms_per_s = (int(b["publish_us"]) - int(a["publish_us"])) * 1e-3 / span
+    longest_pass_ms = max(int(d[2]["longest_pass_us"]) for d in diags[1:]) * 1e-3
+    stalls = probe.stalls(t0, t1)
+    figures[f"{name}_publish_ms_per_s"] = round(publish_ms_per_s, 2)
+    figures[f"{name}_longest_pass_ms"] = round(longest_pass_ms, 1)
+    figures[f"{name}_machine_stalled_s"] = round(stalls["stalled_s"], 3)
+    if abs(timer_hz - RATE_HZ) <= TICK_RATE_TOLERANCE * RATE_HZ:
+        return
+    lost_s = max(0.0, RATE_HZ - timer_hz) * span / RATE_HZ
+    msg = (
+        f"{name}: the timer ticked at {timer_hz:.2f} Hz over {span:.1f} s, not {RATE_HZ} Hz ± {100 * TICK_RATE_TOLERANCE:.0f} % "
+        f"({lost_s:.2f} s of ticks lost; the node spent {publish_ms_per_s:.1f} ms/s in publish calls, its longest loop pass "
+        f"{longest_pass_ms:.1f} ms; the stall probe lost {stalls['stalled_s']:.2f} s in {stalls['count']} stalls, the longest "
+        f"{1e3 * stalls['longest_s']:.0f} ms)"
+    )
+    if lost_s > 0.0 and stalls["stalled_s"] >= 0.5 * lost_s:
+        raise MachineStalled(msg)
+    fail(msg)
+
+
+def measured_twice_if_the_machine_stalled(name, phase):
+    """Runs `phase`; where its tick rate missed because the machine
+    stalled (MachineStalled), notes it and runs it once more."""
+    try:
+        return phase()
+    except MachineStalled as first:
+        print(f"note: {first}: the machine stalled, not the node; measuring {name} once more", file=sys.stderr)
+        FIGURES[f"{name}_remeasured"] = True
+        try:
+            return phase()
+        except MachineStalled as second:
+            fail(f"{second}, and the first time too")
+
+
+class StallProbe:
+    """A separate process (no GIL shared with this one) that sleeps 1 ms
+    at a time and records every wake more than STALL_GAP_S late, on the
+    system-wide monotonic clock."""
+
+    def __init__(self):
+        self.proc = subprocess.Popen([sys.executable, __file__, "--stall-probe"], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+
+    def stalls(self, t0, t1):
+        self.proc.stdin.write(f"{t0} {t1}\n")
+        self.proc.stdin.flush()
+        line = self.proc.stdout.readline()
+        try:
+            return json.loads(line)
+        except ValueError:
+            fail(f"stall probe: {line!r}")
+
+    def close(self):
+        if self.proc.poll() is None:
+            self.proc.kill()
+
+
+def stall_probe_main() -> int:
+    """`--stall-probe`: for every line `t0 t1` on stdin, prints the time
+    lost to stalls within [t0, t1] (s), their count and the longest (s)."""
+    gaps = []
+    lock = threading.Lock()
+
+    def sleeper():
+        prev = time.monotonic()
+        while True:
+            time.sleep(0.001)
+            now = time.monotonic()
+            if now - prev > 0.001 + STALL_GAP_S:
+                with lock:
+                    gaps.append((prev + 0.001, now))
+            prev = now
+
+    threading.Thread(target=sleeper, daemon=True).start()
+    for line in sys.stdin:
+        t0, t1 = (float(x) for x in line.split())
+        with lock:
+            inside = [(max(a, t0), min(b, t1)) for (a, b) in gaps if b > t0 and a < t1]
+        lost = [b - a for (a, b) in inside]
+        print(json.dumps({"stalled_s": sum(lost), "count": len(lost), "longest_s": max(lost, default=0.0)}), flush=True)
+    return 0
 
 
 def faults_in(states):
@@ -1069,7 +1164,7 @@ def phase_malformed(node, peer, feeder, figures):
         print("note: rustdds delivered no undecodable sample (dropped before the reader)", file=sys.stderr)
 
 
-def phase_imu_fast(peer, feeder, sampler, figures):
+def phase_imu_fast(peer, feeder, sampler, probe, figures):
     """4. The IMU at 1 kHz for 5 s, odometry and commands at 50 Hz."""
     feeder.platform(0.6, 0.1)
     feeder.set("imu", (0.0, 0.0), rate=IMU_FAST_HZ)
@@ -1081,7 +1176,7 @@ def phase_imu_fast(peer, feeder, sampler, figures):
     sent = feeder.sent["imu"] - sent0
     feeder.set("imu", (0.0, 0.0))
     diags = [d for d in peer.diags_since(t0) if d[0] <= t1]
-    check_tick_rate("imu_1khz", diags, figures)
+    check_tick_rate("imu_1khz", diags, figures, probe, t0, t1)
     figures["imu_1khz_sent_hz"] = round(sent / (t1 - t0), 1)
     accepted = int(diags[-1][2]["imu_accepted"]) - int(diags[0][2]["imu_accepted"])
     figures["imu_1khz_accepted_hz"] = round(accepted / ((diags[-1][1] - diags[0][1]) * 1e-9), 1)
@@ -1093,7 +1188,7 @@ def phase_imu_fast(peer, feeder, sampler, figures):
         fail(f"this script sent the IMU at only {figures['imu_1khz_sent_hz']} Hz")
 
 
-def phase_flood(node, peer, feeder, sampler, flood, figures, name="flood"):
+def phase_flood(node, peer, feeder, sampler, probe, flood, figures, name="flood"):
     """5. 10 kHz of cmd_vel_in for 10 s from another process. Returns the
     node's VmRSS at its end, kB."""
     feeder.platform(1.0, 0.2)
@@ -1115,7 +1210,7 @@ def phase_flood(node, peer, feeder, sampler, flood, figures, name="flood"):
     # Measure from 0.5 s into the flood (the rate is established) to its end.
     t0 = t_go + 0.5
     diags = [d for d in peer.diags_since(t0) if d[0] <= t_end]
-    check_tick_rate(name, diags, figures)
+    check_tick_rate(name, diags, figures, probe, t0, t_end)
     figures[f"{name}_sent_hz"] = round(report["rate_hz"], 1)
     figures[f"{name}_sent"] = report["sent"]
     accepted = int(diags[-1][2]["command_accepted"]) - int(diags[0][2]["command_accepted"])
@@ -1251,6 +1346,8 @@ def phase_vanish(peer, feeder, figures):
 def main() -> int:
     if len(sys.argv) == 4 and sys.argv[1] == "--flood":
         return flood_main(float(sys.argv[2]), float(sys.argv[3]))
+    if len(sys.argv) == 2 and sys.argv[1] == "--stall-probe":
+        return stall_probe_main()
     binary = sys.argv[1]
     t_wall = time.monotonic()
     self_check_cdr()
@@ -1268,6 +1365,7 @@ def main() -> int:
     # The flood's own process starts now, so its discovery overlaps phase 1.
     flood = subprocess.Popen([sys.executable, __file__, "--flood", str(FLOOD_HZ), str(FLOOD_S)], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
     feeder = Feeder(peer)
+    probe = StallProbe()
     figures = FIGURES
     try:
         phase_flat(node, peer, figures)
@@ -1277,14 +1375,16 @@ def main() -> int:
         if flood.stdout.readline().strip() != "ready":
             fail("the flood process found no reader")
         rss = figures["rss_kb"] = {"after_phase_3": sampler.sample()[1]}
-        phase_imu_fast(peer, feeder, sampler, figures)
+        measured_twice_if_the_machine_stalled("imu_1khz", lambda: phase_imu_fast(peer, feeder, sampler, probe, figures))
         rss["after_imu_1khz"] = sampler.sample()[1]
-        rss["after_flood"] = phase_flood(node, peer, feeder, sampler, flood, figures)
+        rss["after_flood"] = measured_twice_if_the_machine_stalled("flood", lambda: phase_flood(node, peer, feeder, sampler, probe, flood, figures))
         phase_stamps(peer, feeder, figures)
         rss["after_stamps"] = sampler.sample()[1]
         phase_vanish(peer, feeder, figures)
         rss["after_vanish"] = sampler.sample()[1]
-        rss["after_flood2"] = phase_flood(node, peer, feeder, sampler, flood, figures, "flood2")
+        rss["after_flood2"] = measured_twice_if_the_machine_stalled(
+            "flood2", lambda: phase_flood(node, peer, feeder, sampler, probe, flood, figures, "flood2")
+        )
         flood.stdin.write("done\n")
         flood.stdin.flush()
         flood.wait(timeout=10)
@@ -1294,6 +1394,7 @@ def main() -> int:
     finally:
         feeder.stopped = True
         sampler.stopped = True
+        probe.close()
         if flood.poll() is None:
             flood.kill()
         code = stop_node(node)

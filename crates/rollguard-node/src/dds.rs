@@ -343,6 +343,15 @@ pub struct Published {
     pub missed_ticks: u64,
     /// Publish calls that failed.
     pub failed: u64,
+    /// Time spent inside publish calls, microseconds. rustdds blocks a
+    /// publish (up to the QoS's 100 ms `max_blocking_time`) while its own
+    /// event-loop thread is behind, so where `missed_ticks` grows, this says
+    /// whether publishing or something else (the machine) held the loop.
+    pub publish_us: u64,
+    /// The longest single pass of the loop since the previous /diagnostics
+    /// message, from a wake to the next wait, microseconds (draining,
+    /// deciding, publishing).
+    pub longest_pass_us: u64,
 }
 
 /// The absolute ROS name of `topic` in `namespace`. ros2-client 0.8.2
@@ -505,6 +514,8 @@ fn diagnostics_msg(
     values.push(kv("ticks", out.ticks.to_string()));
     values.push(kv("timer_ticks", out.timer_ticks.to_string()));
     values.push(kv("missed_ticks", out.missed_ticks.to_string()));
+    values.push(kv("publish_us", out.publish_us.to_string()));
+    values.push(kv("longest_pass_us", out.longest_pass_us.to_string()));
     if let Some(r) = sup.last_rejection() {
         values.push(kv("last_rejection", r.to_string()));
     }
@@ -828,11 +839,16 @@ pub fn run(
     let mut last_diag: Option<(Instant, crate::supervisor::Level)> = None;
     const CAP: usize = 256;
     let mut gate = CommandGate::default();
+    let mut woke: Option<Instant> = None;
     while !stop.load(Ordering::Relaxed) {
+        if let Some(w) = woke {
+            out.longest_pass_us = out.longest_pass_us.max(micros(w.elapsed()));
+        }
         let deadline = gate.deadline(next_tick);
         let wait = deadline.saturating_duration_since(Instant::now());
         // Wake at least every 100 ms to notice `stop`.
         poll.poll(&mut events, Some(wait.min(Duration::from_millis(100))))?;
+        woke = Some(Instant::now());
         // Drain everything on every wake: edge-triggered readiness is only a
         // hint, and measurements must be current before a command is decided.
         // Arrivals on both clocks: the monotonic one ages the input, system
@@ -965,6 +981,7 @@ pub fn run(
         let tick = sup.tick(now);
         out.ticks += 1;
         let stamp = Time::from_ns(now.ros_ns);
+        let publishing = Instant::now();
         if let Some(cmd) = tick.publish {
             let twist = Twist::planar(cmd.v_mps, cmd.w_radps);
             let ok = match &cmd_pub {
@@ -1012,9 +1029,16 @@ pub fn run(
             {
                 out.failed += 1;
             }
+            out.longest_pass_us = 0;
         }
+        out.publish_us += micros(publishing.elapsed());
     }
     Ok(out)
+}
+
+/// `d` in whole microseconds, saturating.
+fn micros(d: Duration) -> u64 {
+    u64::try_from(d.as_micros()).unwrap_or(u64::MAX)
 }
 
 #[cfg(test)]

@@ -189,8 +189,12 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
         },
     )?;
     eprintln!(
-        "rollguard node: stopped after {} ticks, {} commands published, {} publish failures",
-        published.ticks, published.commands, published.failed
+        "rollguard node: stopped after {} ticks ({} timer periods missed), {} commands published, {} publish failures, {:.3} s in publish calls",
+        published.ticks,
+        published.missed_ticks,
+        published.commands,
+        published.failed,
+        published.publish_us as f64 * 1e-6
     );
     Ok(())
 }
