@@ -551,7 +551,7 @@ def check_diagnostics_pass(operator, t0, t1, figures):
         _, _, level, _, message, kv, n_status = d
         if n_status != 1 or level != LEVEL["OK"] or kv.get("action") != "pass" or kv.get("class") != "safeable":
             fail(f"/diagnostics on flat ground: level {level}, {n_status} status, action {kv.get('action')}, class {kv.get('class')}: {message}")
-        for key in ("command_accepted", "odometry_accepted", "imu_accepted", "ticks", "timer_ticks", "missed_ticks"):
+        for key in ("command_accepted", "odometry_accepted", "imu_accepted", "ticks", "timer_ticks", "missed_ticks", "publish_us", "longest_pass_us"):
             if not kv.get(key, "").isdigit():
                 fail(f"/diagnostics: {key} = {kv.get(key)!r}, expected a count")
     if len(diags) >= 2:
