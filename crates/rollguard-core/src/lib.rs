@@ -76,7 +76,10 @@ pub use decision::{Action, Class, Decision, Field, Reason, REASON_KINDS};
 pub use error_bounds::{ErrorBounds, Quadratic};
 pub use kinematics::{Twist, WheelSpeeds};
 pub use model::{AnyModel, LinearGraphModel, ModelKind, MotionModel, RateLimitedModel};
-pub use monitor::{Assessment, MeasuredState, Monitor, SetupError, RISK_LOWERING_MIN_DROP};
+pub use monitor::{
+    Assessment, MeasuredState, Monitor, SetupError, RISK_LOWERING_MIN_DROP, TURN_LOOKAHEAD_S,
+    TURN_SWEEP_MAX_RAD,
+};
 pub use payload::Payload;
 pub use platform::{
     DriveTrain, Geometry, InvalidParam, Kinematics, Limits, MassProperties, Platform,

@@ -54,6 +54,19 @@ pub const STEERED_STOP_HALVINGS: usize = 3;
 /// cannot peak far above its samples that close together).
 pub const TURN_SWEEP_SAMPLES: usize = 8;
 
+/// The longest heading sweep a steered stop may keep, rad (a quarter
+/// turn: from the fall line to across the slope). A longer one is a spin,
+/// and its [`TURN_SWEEP_SAMPLES`] lie too far apart to bound the index
+/// between them. Without it a top-box Jackal all but standing on 13° kept
+/// the command's 4 rad/s (a 306° sweep, its samples 38° apart) on every
+/// unsafe tick; that turn's own tube peaked at the index's ceiling against
+/// braking straight's 2.3, and the chassis spun up to 5 rad/s and stood
+/// 16° off the slope with its wheels in the air for 0.48 s (field-300
+/// trial 1973; `an_unsafe_stop_never_keeps_a_spin`). The fold
+/// campaign's steered stops (up to about 1 rad/s of a mast Husky, 67°)
+/// are within it.
+pub const TURN_SWEEP_MAX_RAD: f64 = core::f64::consts::FRAC_PI_2;
+
 /// How long the command's turn is held in the sweep a steered stop is
 /// judged over (`Reason::SteeredStop`), s: a turn of 0.1 rad/s moves the
 /// heading by 6°, enough to show its change of load against
@@ -1302,8 +1315,13 @@ impl<M: MotionModel> Monitor<M> {
             return false;
         }
         // The heading the turn sweeps: held for the lookahead, then braked
-        // to a stop at the guaranteed yaw deceleration.
+        // to a stop at the guaranteed yaw deceleration. At most a quarter
+        // turn ([`TURN_SWEEP_MAX_RAD`]): past it the turn is a spin, not a
+        // steer off the fall line.
         let sweep_rad = w * TURN_LOOKAHEAD_S + w * w.abs() / (2.0 * alpha);
+        if sweep_rad.is_nan() || sweep_rad.abs() > TURN_SWEEP_MAX_RAD {
+            return false;
+        }
         let index_at = |k: usize| {
             let mut ahead = *scene;
             ahead.heading_rad =
