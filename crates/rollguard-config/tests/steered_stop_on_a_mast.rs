@@ -22,26 +22,18 @@
 //! On the calibrated field platform (its error bounds and worst-case CG
 //! are what make the turn's tube fail).
 
-use rollguard_config::load_platform;
-use rollguard_core::{Attitude, Class, MeasuredState, Mode, Monitor, Reason, Settings, Twist};
+mod common;
+
+use rollguard_core::{Class, MeasuredState, Mode, Monitor, Reason, Twist};
 
 /// Built in (platforms/field-husky-mast-200Nm-calibrated.toml).
 const MAST: &str = "field-husky-mast-200Nm-calibrated";
 
+/// Trial 586's drawn grip, told exactly.
+const TOLD_GRIP: f64 = 1.08;
+
 fn mast(mode: Mode) -> Monitor {
-    let p = load_platform(MAST)
-        .expect("the shipped mast file loads")
-        .platform;
-    Monitor::new(
-        p,
-        Settings {
-            mode,
-            // Trial 586's drawn grip, told exactly.
-            terrain_friction: 1.08,
-            ..Settings::default()
-        },
-    )
-    .expect("valid settings")
+    common::monitor(common::shipped(MAST), mode, TOLD_GRIP)
 }
 
 /// 22° rolling at 0.73 m/s (trial 586's speed), `heading_deg` from the
@@ -50,12 +42,9 @@ fn on_22_deg(heading_deg: f64, t_s: f64) -> MeasuredState {
     on(22.0, heading_deg, 0.73, t_s)
 }
 
+/// Rolling straight at `v_mps` on `slope_deg`.
 fn on(slope_deg: f64, heading_deg: f64, v_mps: f64, t_s: f64) -> MeasuredState {
-    MeasuredState {
-        twist: Twist::new(v_mps, 0.0),
-        attitude: Attitude::new(slope_deg.to_radians(), heading_deg.to_radians()),
-        stamp_s: t_s,
-    }
+    common::on(slope_deg, heading_deg, Twist::new(v_mps, 0.0), t_s)
 }
 
 #[test]

@@ -15,38 +15,16 @@
 //!
 //! On the calibrated field platform, as the campaign's monitor believes it.
 
-use rollguard_config::load_platform;
-use rollguard_core::{
-    Action, Attitude, Class, MeasuredState, Mode, Monitor, Reason, Settings, Twist,
-    TURN_LOOKAHEAD_S, TURN_SWEEP_MAX_RAD,
-};
+mod common;
+
+use common::{monitor, on, shipped};
+use rollguard_core::{Action, Class, Mode, Reason, Twist, TURN_LOOKAHEAD_S, TURN_SWEEP_MAX_RAD};
 
 /// Built in (platforms/field-jackal-top-box-calibrated.toml).
 const TOP_BOX: &str = "field-jackal-top-box-calibrated";
 
-fn top_box(mode: Mode) -> Monitor {
-    let p = load_platform(TOP_BOX)
-        .expect("the shipped top-box file loads")
-        .platform;
-    Monitor::new(
-        p,
-        Settings {
-            mode,
-            // The field campaign's told grip.
-            terrain_friction: 0.5,
-            ..Settings::default()
-        },
-    )
-    .expect("valid settings")
-}
-
-fn on(slope_deg: f64, heading_deg: f64, twist: Twist) -> MeasuredState {
-    MeasuredState {
-        twist,
-        attitude: Attitude::new(slope_deg.to_radians(), heading_deg.to_radians()),
-        stamp_s: 0.0,
-    }
-}
+/// The field campaign's told grip.
+const TOLD_GRIP: f64 = 0.5;
 
 #[test]
 fn an_unsafe_stop_never_keeps_a_spin() {
@@ -54,11 +32,8 @@ fn an_unsafe_stop_never_keeps_a_spin() {
     // flapping ticks (all but standing, turning at 0.28-2 rad/s, the gyro
     // a little faster than the wheels); every heading.
     let cmd = Twist::new(0.69, -4.0);
-    let alpha = load_platform(TOP_BOX)
-        .expect("the shipped top-box file loads")
-        .platform
-        .limits
-        .yaw_brake_decel_radps2;
+    let platform = shipped(TOP_BOX);
+    let alpha = platform.limits.yaw_brake_decel_radps2;
     let (mut unsafe_ticks, mut steered) = (0, 0);
     for mode in [Mode::Brake, Mode::Limit] {
         for (reading, gyro_yaw) in [
@@ -69,8 +44,8 @@ fn an_unsafe_stop_never_keeps_a_spin() {
         ] {
             for k in 0..72 {
                 let heading_deg = -180.0 + 5.0 * k as f64;
-                let s = on(13.08, heading_deg, reading);
-                let mut m = top_box(mode);
+                let s = on(13.08, heading_deg, reading, 0.0);
+                let mut m = monitor(platform, mode, TOLD_GRIP);
                 m.observe_yaw_rate(0.0, gyro_yaw)
                     .expect("a plausible yaw rate");
                 let d = m.step(0.0, &s, cmd);
