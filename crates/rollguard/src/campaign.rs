@@ -1,6 +1,7 @@
 //! `rollguard campaign` and `rollguard sim`: the simulator with the monitor
 //! in the loop.
 
+use crate::build_info::build_identity;
 use std::ffi::OsString;
 use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
@@ -253,22 +254,6 @@ fn parse_modes(s: &str) -> Result<Vec<MonitorChoice>> {
         return Err(UsageError("--monitor: no mode given".into()).into());
     }
     Ok(modes)
-}
-
-/// The build identity shards record and merge checks: the version, the git
-/// commit the binary was built from (if it was built in a checkout) and the
-/// profile.
-fn build_identity() -> String {
-    format!(
-        "rollguard {} ({}, {})",
-        env!("CARGO_PKG_VERSION"),
-        option_env!("ROLLGUARD_GIT_COMMIT").map_or("commit unknown".into(), |c| format!("git {c}")),
-        if cfg!(debug_assertions) {
-            "debug"
-        } else {
-            "release"
-        }
-    )
 }
 
 /// Runs `rollguard campaign` (and `rollguard campaign merge`).

@@ -9,6 +9,7 @@
 
 mod args;
 mod assess;
+mod build_info;
 mod calibrate;
 mod campaign;
 mod node;
@@ -86,7 +87,7 @@ fn main() -> ExitCode {
             Ok(())
         }
         Some("--version" | "-V") => {
-            println!("rollguard {}", env!("CARGO_PKG_VERSION"));
+            println!("{}", build_info::build_identity());
             Ok(())
         }
         _ => Err(UsageError(format!("unknown command {command:?}\n\n{USAGE}")).into()),

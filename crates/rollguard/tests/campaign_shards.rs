@@ -314,3 +314,25 @@ fn shard_values_outside_one_to_n_exit_2_before_any_run() {
         assert!(err.contains("--shard: expected K/N"), "{bad}: {err}");
     }
 }
+
+#[test]
+fn a_shard_names_the_build_that_version_prints() {
+    // The identity merge compares is the one a user can ask the binary
+    // for: `rollguard --version` before submitting a job array tells which
+    // partials it will merge.
+    let (code, version, err) = rollguard(&["--version"]);
+    assert_eq!(code, 0, "{err}");
+    let version = version.trim();
+    assert!(
+        version.starts_with(&format!("rollguard {} (", env!("CARGO_PKG_VERSION"))),
+        "{version}"
+    );
+    let d = scratch("version");
+    let sc = d.join("tiny.toml");
+    std::fs::write(&sc, tiny(2023)).unwrap();
+    let part = d.join("part1");
+    cheap_shard(&sc, &part, 1, 2);
+    let manifest: Value = serde_json::from_str(&read(&part.join("manifest.json"))).unwrap();
+    assert_eq!(manifest["build"].as_str(), Some(version));
+    std::fs::remove_dir_all(&d).ok();
+}
