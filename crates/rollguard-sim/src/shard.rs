@@ -799,6 +799,11 @@ pub struct Part {
     pub jobs: usize,
 }
 
+/// The text of a partial's file, refused past [`MAX_PART_FILE_BYTES`].
+pub fn read_text(path: &Path) -> Result<String, PartError> {
+    read(path)
+}
+
 fn read(path: &Path) -> Result<String, PartError> {
     let io = |error| PartError::Io {
         path: path.to_path_buf(),

@@ -35,6 +35,7 @@ USAGE:
                        [--counterfactual] [--counterfactual-horizon-s S] [--shard K/N]
                        [--sweep KEY=V1,V2,...]
     rollguard campaign merge PART_DIR... [--out DIR] [--json]
+    rollguard campaign status PART_DIR... [--json]
 
 OPTIONS:
     --scenario FILE   scenario file [default: scenarios/paper-40deg.toml, built in]
@@ -76,6 +77,8 @@ OPTIONS:
 (same scenario text, plan, modes, --trials, counterfactual settings, version
 and build as this binary) and writes what one process would have written into
 --out [default: out/<scenario name>/]; timing fields differ (README).
+`campaign status` says, while shards run, which are finished, under way or
+not started and what their finished runs show so far (`campaign status --help`).
 
 Writes summary.json, runs.csv, rollovers.svg (Figure 4), trajectory.svg
 (Figure 5) and timeline.svg (index and tilt over time) into --out, all
@@ -256,10 +259,12 @@ fn parse_modes(s: &str) -> Result<Vec<MonitorChoice>> {
     Ok(modes)
 }
 
-/// Runs `rollguard campaign` (and `rollguard campaign merge`).
+/// Runs `rollguard campaign` (and `campaign merge`, `campaign status`).
 pub fn run(argv: Vec<OsString>) -> Result<()> {
-    if argv.first().and_then(|a| a.to_str()) == Some("merge") {
-        return run_merge(argv.into_iter().skip(1).collect());
+    match argv.first().and_then(|a| a.to_str()) {
+        Some("merge") => return run_merge(argv.into_iter().skip(1).collect()),
+        Some("status") => return crate::campaign_status::run(argv.into_iter().skip(1).collect()),
+        _ => {}
     }
     let mut p = lexopt::Parser::from_args(argv);
     let (mut scenario_path, mut modes, mut trials, mut jobs, mut out, mut as_json) = (

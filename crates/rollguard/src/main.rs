@@ -12,6 +12,7 @@ mod assess;
 mod build_info;
 mod calibrate;
 mod campaign;
+mod campaign_status;
 mod node;
 mod output;
 mod outputs;

@@ -336,3 +336,88 @@ fn a_shard_names_the_build_that_version_prints() {
     assert_eq!(manifest["build"].as_str(), Some(version));
     std::fs::remove_dir_all(&d).ok();
 }
+
+#[test]
+fn status_counts_finished_and_journalled_runs_and_tells_running_from_stopped() {
+    let d = scratch("status");
+    let sc = d.join("tiny.toml");
+    std::fs::write(&sc, tiny(2023)).unwrap();
+    let (p1, p2, p3) = (d.join("p1"), d.join("p2"), d.join("p3"));
+    cheap_shard(&sc, &p1, 1, 3);
+    // Shard 2 killed after its one run: its journal (the manifest, the run,
+    // a torn line), as a running shard leaves it.
+    cheap_shard(&sc, &p2, 2, 3);
+    let manifest: Value = serde_json::from_str(&read(&p2.join("manifest.json"))).unwrap();
+    let run: Value =
+        serde_json::from_str(read(&p2.join("runs.jsonl")).lines().next().unwrap()).unwrap();
+    let mut header = manifest.clone();
+    header["runs_fnv1a64"] = "".into();
+    let line = serde_json::json!({"item": manifest["items"][0], "wall_s": 1.5, "run": run});
+    std::fs::write(
+        p2.join("runs.journal.jsonl"),
+        format!("{header}\n{line}\n{{\"item\": 9, \"wa"),
+    )
+    .unwrap();
+    for f in ["manifest.json", "runs.jsonl", "timing.json"] {
+        std::fs::remove_file(p2.join(f)).unwrap();
+    }
+    let status = |dirs: &[&Path], json: bool| {
+        let mut args = vec!["campaign", "status"];
+        args.extend(dirs.iter().map(|p| p.to_str().unwrap()));
+        if json {
+            args.push("--json");
+        }
+        rollguard(&args)
+    };
+    // p3 does not exist yet (shard 3 not started).
+    let (code, out, err) = status(&[&p1, &p2, &p3], false);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        out.contains("campaign `tiny` (seed 2023), --monitor off, 3 shards"),
+        "{out}"
+    );
+    assert!(
+        out.contains("shards: 1 finished, 1 under way, 1 not started or not given"),
+        "{out}"
+    );
+    assert!(
+        out.contains("shard 2/3 under way, 1 of 1 runs, stopped (rerun"),
+        "{out}"
+    );
+    assert!(out.contains("not started or not given: shards 3"), "{out}");
+    assert!(out.contains("runs: 2 of 2 done"), "{out}");
+    assert!(out.contains("off: 2 of 2 runs, "), "{out}");
+    // The same as JSON, with shard 2's lock held as a running shard holds
+    // it: running, not stopped.
+    let lock = std::fs::File::create(p2.join("shard.lock")).unwrap();
+    lock.lock().unwrap();
+    let (code, out, err) = status(&[&p1, &p2], true);
+    assert_eq!(code, 0, "{err}");
+    let v: Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["items_done"], 2, "{v}");
+    assert_eq!(v["items_total"], 2, "{v}");
+    assert_eq!(v["shards"][0]["state"], "finished", "{v}");
+    assert_eq!(v["shards"][1]["state"], "running", "{v}");
+    assert_eq!(v["shards"][1]["runs"], 1, "{v}");
+    assert_eq!(v["shards_not_seen"], serde_json::json!([3]), "{v}");
+    assert_eq!(v["modes"]["off"]["runs"], 2, "{v}");
+    let rolled = v["modes"]["off"]["rollovers"].as_u64().unwrap();
+    assert_eq!(
+        v["modes"]["off"]["rolled_trials"].as_array().unwrap().len() as u64,
+        rolled,
+        "{v}"
+    );
+    drop(lock);
+    // A shard of another campaign among them is refused, naming the field.
+    let other = d.join("other.toml");
+    std::fs::write(&other, tiny(7)).unwrap();
+    let p_other = d.join("p-other");
+    cheap_shard(&other, &p_other, 3, 3);
+    let (code, _, err) = status(&[&p1, &p_other], false);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("scenario's text hash") && err.contains("p-other"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(&d).ok();
+}

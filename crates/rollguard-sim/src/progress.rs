@@ -1,0 +1,208 @@
+//! How far a sharded campaign has got, read from its shards' folders while
+//! they run: what `rollguard campaign status` reports. A shard under way
+//! has only its journal (`runs.journal.jsonl`, its manifest on the first
+//! line and one finished run per line), a finished one its partial; both
+//! are read as the shard itself and `merge` read them, so a count here is
+//! the count the merged summary will start from.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use crate::campaign::{upper_bound_95, Run};
+use crate::shard::{self, Manifest, Part, PartError};
+use crate::trial::MonitorChoice;
+
+/// One shard folder's state.
+#[derive(Clone, Debug)]
+pub enum ShardProgress {
+    /// Neither a manifest nor a journal: not started (or started and
+    /// stopped before its first run finished).
+    NotStarted,
+    /// Started, not finished: the manifest its journal opens with and the
+    /// runs finished so far, by work item.
+    Partial {
+        /// The journal's manifest (its runs' hash unset).
+        manifest: Box<Manifest>,
+        /// The finished runs, by work item, ascending.
+        runs: Vec<(usize, Run)>,
+    },
+    /// Finished: the partial `merge` reads.
+    Finished(Box<Part>),
+}
+
+impl ShardProgress {
+    /// The manifest, where the folder has one.
+    pub fn manifest(&self) -> Option<&Manifest> {
+        match self {
+            Self::NotStarted => None,
+            Self::Partial { manifest, .. } => Some(manifest),
+            Self::Finished(p) => Some(&p.manifest),
+        }
+    }
+
+    /// The finished runs.
+    pub fn runs(&self) -> Vec<&Run> {
+        match self {
+            Self::NotStarted => Vec::new(),
+            Self::Partial { runs, .. } => runs.iter().map(|(_, r)| r).collect(),
+            Self::Finished(p) => p.runs.iter().collect(),
+        }
+    }
+}
+
+/// Reads the state of the shard folder `dir`. A finished partial is read
+/// and checked as `merge` reads it; otherwise its journal, if any, up to
+/// its first torn line. A folder that does not exist is not started. A
+/// file that is not a shard's is an error naming it.
+pub fn shard_progress(dir: &Path) -> Result<ShardProgress, PartError> {
+    if dir.join(shard::MANIFEST).exists() {
+        match shard::read_part(dir) {
+            Ok(part) => return Ok(ShardProgress::Finished(Box::new(part))),
+            // A manifest without consistent runs: a shard stopped while
+            // writing its partial; its journal says what it finished.
+            Err(PartError::Incomplete { .. }) => {}
+            Err(e) => return Err(e),
+        }
+    }
+    let path = dir.join(shard::JOURNAL);
+    if !path.exists() {
+        return Ok(ShardProgress::NotStarted);
+    }
+    let text = shard::read_text(&path)?;
+    let header = text.lines().next().unwrap_or_default();
+    let manifest = serde_json::from_str(header)
+        .map_err(|e| format!("its first line is not a shard's manifest: {e}"))
+        .and_then(|v| Manifest::from_json(&path, &v).map_err(|e| e.to_string()))
+        .map_err(|message| PartError::Format {
+            path: path.clone(),
+            message,
+        })?;
+    let runs = shard::read_journal(&path, &text, &manifest);
+    Ok(ShardProgress::Partial {
+        manifest: Box::new(manifest),
+        runs,
+    })
+}
+
+/// Per monitor mode, what the finished runs show so far.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ModeProgress {
+    /// The mode.
+    pub mode: MonitorChoice,
+    /// Runs finished.
+    pub runs: usize,
+    /// Runs of this mode in the whole campaign.
+    pub planned: usize,
+    /// The trials that rolled over, ascending.
+    pub rolled: Vec<usize>,
+    /// One-sided 95 % upper bound on the rollover rate, from the finished
+    /// runs alone (interim: the unfinished runs are not a random sample
+    /// unless whole shards are missing).
+    pub rollover_rate_upper_95: f64,
+    /// The largest tilt from the slope normal, degrees, and its trial.
+    pub max_tilt: Option<(f64, usize)>,
+    /// Fraction of monitored ticks that intervened, over the finished runs.
+    pub intervention_fraction: f64,
+}
+
+/// A campaign's progress over the shard folders given.
+#[derive(Clone, Debug)]
+pub struct CampaignProgress {
+    /// The manifest of the first folder that has one (the campaign's
+    /// identity); `None` where no folder has started.
+    pub manifest: Option<Manifest>,
+    /// Each folder with its state, in the order given.
+    pub shards: Vec<(PathBuf, ShardProgress)>,
+    /// Shards (K of N) seen neither finished nor under way.
+    pub not_seen: Vec<usize>,
+    /// Work items finished, of all the campaign's.
+    pub items_done: usize,
+    /// Per mode, in the campaign's mode order.
+    pub modes: Vec<ModeProgress>,
+}
+
+/// Reads every folder of `dirs` and totals them. Folders of different
+/// campaigns (any identity field merge checks, the build included), or
+/// one shard given twice, are refused as `merge` refuses them.
+pub fn campaign_progress(dirs: &[PathBuf]) -> Result<CampaignProgress, PartError> {
+    let mut shards = Vec::new();
+    for d in dirs {
+        shards.push((d.clone(), shard_progress(d)?));
+    }
+    let mut first: Option<(&Path, &Manifest)> = None;
+    let mut by_k: BTreeMap<usize, &Path> = BTreeMap::new();
+    for (dir, s) in &shards {
+        let Some(m) = s.manifest() else { continue };
+        match first {
+            None => first = Some((dir, m)),
+            Some((first_dir, f)) => {
+                if let Some((field, here, there)) = m.differs(f) {
+                    return Err(PartError::Mismatch {
+                        field,
+                        here_dir: dir.clone(),
+                        here,
+                        first_dir: first_dir.to_path_buf(),
+                        first: there,
+                    });
+                }
+            }
+        }
+        if let Some(earlier) = by_k.insert(m.shard.k, dir) {
+            return Err(PartError::Duplicate {
+                k: m.shard.k,
+                n: m.shard.n,
+                first: earlier.to_path_buf(),
+                second: dir.clone(),
+            });
+        }
+    }
+    let manifest = first.map(|(_, m)| m.clone());
+    let not_seen = manifest.as_ref().map_or_else(Vec::new, |m| {
+        (1..=m.shard.n).filter(|k| !by_k.contains_key(k)).collect()
+    });
+    let runs: Vec<&Run> = shards.iter().flat_map(|(_, s)| s.runs()).collect();
+    let modes = manifest.as_ref().map_or_else(Vec::new, |m| {
+        let per_mode = m.total_items / m.modes.len().max(1);
+        m.modes
+            .iter()
+            .map(|&mode| mode_progress(mode, per_mode, &runs))
+            .collect()
+    });
+    Ok(CampaignProgress {
+        manifest,
+        items_done: runs.len(),
+        shards,
+        not_seen,
+        modes,
+    })
+}
+
+fn mode_progress(mode: MonitorChoice, planned: usize, runs: &[&Run]) -> ModeProgress {
+    let of_mode: Vec<&&Run> = runs.iter().filter(|r| r.mode == mode).collect();
+    let mut rolled: Vec<usize> = of_mode
+        .iter()
+        .filter(|r| r.result.rolled)
+        .map(|r| r.trial)
+        .collect();
+    rolled.sort_unstable();
+    let max_tilt = of_mode
+        .iter()
+        .map(|r| (r.result.max_tilt_deg, r.trial))
+        .filter(|(t, _)| t.is_finite())
+        .max_by(|a, b| a.0.total_cmp(&b.0));
+    let ticks: u64 = of_mode.iter().map(|r| r.result.ticks).sum();
+    let intervening: u64 = of_mode.iter().map(|r| r.result.intervening_ticks).sum();
+    ModeProgress {
+        mode,
+        runs: of_mode.len(),
+        planned,
+        rollover_rate_upper_95: upper_bound_95(rolled.len(), of_mode.len()),
+        rolled,
+        max_tilt,
+        intervention_fraction: if ticks > 0 {
+            intervening as f64 / ticks as f64
+        } else {
+            0.0
+        },
+    }
+}
