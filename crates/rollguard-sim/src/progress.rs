@@ -8,7 +8,10 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use crate::campaign::{upper_bound_95, Run};
+use crate::breakdown::{by_told_grip, figures_by, GroupFigures};
+use crate::campaign::{upper_bound_95, CampaignResult, Run};
+use crate::report::{by_platform, by_slope};
+use crate::scenario::Scenario;
 use crate::shard::{self, Manifest, Part, PartError};
 use crate::trial::MonitorChoice;
 
@@ -101,7 +104,8 @@ pub struct ModeProgress {
     pub rollover_rate_upper_95: f64,
     /// The largest tilt from the slope normal, degrees, and its trial.
     pub max_tilt: Option<(f64, usize)>,
-    /// Fraction of monitored ticks that intervened, over the finished runs.
+    /// Mean over the finished runs of the fraction of ticks that
+    /// intervened (as `summary.json`'s `intervention_fraction`).
     pub intervention_fraction: f64,
 }
 
@@ -190,8 +194,7 @@ fn mode_progress(mode: MonitorChoice, planned: usize, runs: &[&Run]) -> ModeProg
         .map(|r| (r.result.max_tilt_deg, r.trial))
         .filter(|(t, _)| t.is_finite())
         .max_by(|a, b| a.0.total_cmp(&b.0));
-    let ticks: u64 = of_mode.iter().map(|r| r.result.ticks).sum();
-    let intervening: u64 = of_mode.iter().map(|r| r.result.intervening_ticks).sum();
+    let fractions: f64 = of_mode.iter().map(|r| r.result.intervention_fraction).sum();
     ModeProgress {
         mode,
         runs: of_mode.len(),
@@ -199,10 +202,45 @@ fn mode_progress(mode: MonitorChoice, planned: usize, runs: &[&Run]) -> ModeProg
         rollover_rate_upper_95: upper_bound_95(rolled.len(), of_mode.len()),
         rolled,
         max_tilt,
-        intervention_fraction: if ticks > 0 {
-            intervening as f64 / ticks as f64
-        } else {
-            0.0
-        },
+        intervention_fraction: fractions / of_mode.len().max(1) as f64,
+    }
+}
+
+/// Per group of trials, per mode (named as in `summary.json`), the figures
+/// of the finished runs.
+pub type Groups = BTreeMap<String, BTreeMap<&'static str, GroupFigures>>;
+
+impl CampaignProgress {
+    /// The finished runs' figures per platform, per 10° slope band and by
+    /// whether the told grip can stop the vehicle on the trial's slope, as
+    /// `summary.json`'s `by_platform`, `by_slope_deg` and `by_told_grip`
+    /// group them, under those names. The scenario is the one the shards
+    /// ran ([`shard::scenario_as_run`]); `None` where no shard has started.
+    pub fn groups(&self) -> Result<Option<Vec<(&'static str, Groups)>>, PartError> {
+        let Some(manifest) = &self.manifest else {
+            return Ok(None);
+        };
+        let dir = self
+            .shards
+            .iter()
+            .find(|(_, s)| s.manifest().is_some())
+            .map(|(d, _)| d.clone())
+            .unwrap_or_default();
+        let scenario: Scenario = shard::scenario_as_run(manifest, &dir)?;
+        let result = CampaignResult {
+            runs: self
+                .shards
+                .iter()
+                .flat_map(|(_, s)| s.runs())
+                .cloned()
+                .collect(),
+            wall_s: 0.0,
+            jobs: 0,
+        };
+        Ok(Some(vec![
+            ("by_platform", figures_by(&result, by_platform(&scenario))),
+            ("by_slope_deg", figures_by(&result, by_slope(&scenario))),
+            ("by_told_grip", figures_by(&result, by_told_grip(&scenario))),
+        ]))
     }
 }

@@ -74,14 +74,16 @@ fn by_v(s: &Scenario) -> impl Fn(usize) -> Option<String> + '_ {
             .map(|c| format!("{:.2}", c.v_mps))
     }
 }
-fn by_slope(s: &Scenario) -> impl Fn(usize) -> Option<String> + '_ {
+/// Names a trial by its 10° slope band (`20-30`).
+pub fn by_slope(s: &Scenario) -> impl Fn(usize) -> Option<String> + '_ {
     |t| {
         let d = s.trial_by_index(t)?.physics.slope_rad.to_degrees();
         let lo = (d / 10.0).floor() * 10.0;
         Some(format!("{lo:02.0}-{:02.0}", lo + 10.0))
     }
 }
-fn by_platform(s: &Scenario) -> impl Fn(usize) -> Option<String> + '_ {
+/// Names a trial by its platform (the `[[platform]]` label).
+pub fn by_platform(s: &Scenario) -> impl Fn(usize) -> Option<String> + '_ {
     |t| Some(s.trial_by_index(t)?.platform_name.clone())
 }
 

@@ -939,6 +939,35 @@ pub struct Merged {
     pub result: CampaignResult,
 }
 
+/// The scenario a partial of `dir` with `manifest` ran: its text parsed
+/// (relative paths from the current folder), limited to `--trials` and with
+/// its counterfactual settings, and refused if it no longer expands to the
+/// plan the shard ran (a platform file it names has changed).
+pub fn scenario_as_run(manifest: &Manifest, dir: &Path) -> Result<Scenario, PartError> {
+    let mut scenario = Scenario::parse(
+        manifest.scenario_path.as_deref().unwrap_or("(built in)"),
+        &manifest.scenario_text,
+    )
+    .map_err(|source| PartError::Scenario {
+        dir: dir.to_path_buf(),
+        source: Box::new(source),
+    })?;
+    if let Some(k) = manifest.trials_limit {
+        scenario.limit_trials(k);
+    }
+    scenario.score_interventions = manifest.counterfactual;
+    scenario.counterfactual.horizon_s = manifest.counterfactual_horizon_s;
+    let now = plan_hash(&scenario);
+    if now != manifest.plan_hash {
+        return Err(PartError::PlanChanged {
+            dir: dir.to_path_buf(),
+            now,
+            then: manifest.plan_hash.clone(),
+        });
+    }
+    Ok(scenario)
+}
+
 /// Checks that `parts` are every shard of one campaign exactly once, and
 /// combines their runs.
 pub fn merge(mut parts: Vec<Part>) -> Result<Merged, PartError> {
@@ -980,27 +1009,7 @@ pub fn merge(mut parts: Vec<Part>) -> Result<Merged, PartError> {
     if !missing.is_empty() {
         return Err(PartError::Missing { n, missing });
     }
-    let mut scenario = Scenario::parse(
-        first.scenario_path.as_deref().unwrap_or("(built in)"),
-        &first.scenario_text,
-    )
-    .map_err(|source| PartError::Scenario {
-        dir: first_dir.clone(),
-        source: Box::new(source),
-    })?;
-    if let Some(k) = first.trials_limit {
-        scenario.limit_trials(k);
-    }
-    scenario.score_interventions = first.counterfactual;
-    scenario.counterfactual.horizon_s = first.counterfactual_horizon_s;
-    let now = plan_hash(&scenario);
-    if now != first.plan_hash {
-        return Err(PartError::PlanChanged {
-            dir: first_dir,
-            now,
-            then: first.plan_hash,
-        });
-    }
+    let scenario = scenario_as_run(&first, &first_dir)?;
     let work = work_items(&scenario, &first.modes);
     let mut slots: Vec<Option<Run>> = vec![None; work.len()];
     let (mut wall_s, mut jobs) = (0.0f64, 0);

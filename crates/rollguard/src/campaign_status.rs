@@ -5,7 +5,9 @@ use std::ffi::OsString;
 use std::path::{Path, PathBuf};
 
 use anyhow::Result;
-use rollguard_sim::progress::{campaign_progress, CampaignProgress, ModeProgress, ShardProgress};
+use rollguard_sim::progress::{
+    campaign_progress, CampaignProgress, Groups, ModeProgress, ShardProgress,
+};
 use rollguard_sim::shard;
 use serde_json::{json, Value};
 
@@ -22,7 +24,9 @@ Reads each shard folder (a finished partial, or the journal of a shard under
 way) without changing it, and prints which shards are finished, under way
 (running, or stopped: rerun it to resume) or not started, the runs done of
 the campaign's, and per mode the rollovers so far with the 95 % upper bound
-of the finished runs and the largest tilt. Folders of different campaigns
+of the finished runs and the largest tilt, and the same per platform, per
+10° slope band and by whether the told grip can stop the vehicle (as
+summary.json's by_platform, by_slope_deg and by_told_grip). Folders of different campaigns
 or builds, or one shard given twice, are refused as merge refuses them
 (exit 2). The bound is interim: with shards missing it is a bound over the
 shards that ran (each shard is a spread sample of every mode and platform);
@@ -121,7 +125,7 @@ fn mode_line(m: &ModeProgress) -> String {
     });
     format!(
         "{}: {} of {} runs, {} rolled{rolled} (95 % upper bound {:.3} %, interim){tilt}, \
-         intervening {:.1} % of ticks",
+         intervening {:.1} %",
         m.mode.as_str(),
         m.runs,
         m.planned,
@@ -131,7 +135,55 @@ fn mode_line(m: &ModeProgress) -> String {
     )
 }
 
-fn print_text(p: &CampaignProgress) {
+/// The groups' lines: per group and mode, rolled of runs, the bound,
+/// the intervening fraction.
+fn print_groups(groups: &[(&'static str, Groups)]) {
+    for (name, by) in groups {
+        println!("{}:", name.replace('_', " "));
+        for (group, per_mode) in by {
+            for (mode, g) in per_mode {
+                println!(
+                    "  {group:<28} {mode:<6} {:>5} of {:>6} rolled, 95 % bound {:>6.3} %, intervening {:>5.1} %",
+                    g.rollovers,
+                    g.runs,
+                    100.0 * g.rollover_rate_upper_95,
+                    100.0 * g.intervention_fraction
+                );
+            }
+        }
+    }
+}
+
+fn groups_json(groups: &[(&'static str, Groups)]) -> serde_json::Map<String, Value> {
+    groups
+        .iter()
+        .map(|(name, by)| {
+            let by: serde_json::Map<String, Value> = by
+                .iter()
+                .map(|(group, per_mode)| {
+                    let per_mode: serde_json::Map<String, Value> = per_mode
+                        .iter()
+                        .map(|(mode, g)| {
+                            (
+                                mode.to_string(),
+                                json!({
+                                    "runs": g.runs,
+                                    "rollovers": g.rollovers,
+                                    "rollover_rate_upper_95": g.rollover_rate_upper_95,
+                                    "intervention_fraction": g.intervention_fraction,
+                                }),
+                            )
+                        })
+                        .collect();
+                    (group.clone(), Value::Object(per_mode))
+                })
+                .collect();
+            (name.to_string(), Value::Object(by))
+        })
+        .collect()
+}
+
+fn print_text(p: &CampaignProgress, groups: &[(&'static str, Groups)]) {
     let Some(m) = &p.manifest else {
         println!(
             "no shard has started in the {} folder(s) given",
@@ -176,9 +228,10 @@ fn print_text(p: &CampaignProgress) {
     for mode in &p.modes {
         println!("{}", mode_line(mode));
     }
+    print_groups(groups);
 }
 
-fn to_json(p: &CampaignProgress) -> Value {
+fn to_json(p: &CampaignProgress, groups: &[(&'static str, Groups)]) -> Value {
     let shards: Vec<Value> = p
         .shards
         .iter()
@@ -224,7 +277,7 @@ fn to_json(p: &CampaignProgress) -> Value {
             )
         })
         .collect();
-    json!({
+    let mut v = json!({
         "scenario": p.manifest.as_ref().map(|m| m.scenario_name.clone()),
         "seed": p.manifest.as_ref().map(|m| m.seed),
         "build": p.manifest.as_ref().map(|m| m.build.clone()),
@@ -234,7 +287,11 @@ fn to_json(p: &CampaignProgress) -> Value {
         "items_done": p.items_done,
         "items_total": p.manifest.as_ref().map(|m| m.total_items),
         "modes": modes,
-    })
+    });
+    if let Some(obj) = v.as_object_mut() {
+        obj.extend(groups_json(groups));
+    }
+    v
 }
 
 /// Runs `rollguard campaign status`.
@@ -261,10 +318,20 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
     }
     let progress =
         campaign_progress(&dirs).map_err(|e| UsageError(format!("campaign status: {e}")))?;
+    // The breakdowns need the scenario the shards ran; where it no longer
+    // parses here (a platform file moved), the totals are still worth
+    // printing, and the reason is said.
+    let groups = match progress.groups() {
+        Ok(g) => g.unwrap_or_default(),
+        Err(e) => {
+            eprintln!("rollguard campaign status: no breakdown by platform or slope: {e}");
+            Vec::new()
+        }
+    };
     if as_json {
-        println!("{:#}", to_json(&progress));
+        println!("{:#}", to_json(&progress, &groups));
     } else {
-        print_text(&progress);
+        print_text(&progress, &groups);
     }
     Ok(())
 }

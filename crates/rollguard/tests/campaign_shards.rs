@@ -419,5 +419,52 @@ fn status_counts_finished_and_journalled_runs_and_tells_running_from_stopped() {
         err.contains("scenario's text hash") && err.contains("p-other"),
         "{err}"
     );
+    // Once every shard is finished, status says what the merged summary
+    // says: the same rollovers, intervening fraction and groups.
+    cheap_shard(&sc, &p2, 2, 3);
+    cheap_shard(&sc, &p3, 3, 3);
+    let merged = d.join("merged");
+    let (code, _, err) = merge(&[&p1, &p2, &p3], &merged);
+    assert_eq!(code, 0, "{err}");
+    let summary: Value = serde_json::from_str(&read(&merged.join("summary.json"))).unwrap();
+    let (code, out, err) = status(&[&p1, &p2, &p3], true);
+    assert_eq!(code, 0, "{err}");
+    let v: Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["shards_not_seen"], serde_json::json!([]), "{v}");
+    for field in [
+        "runs",
+        "rollovers",
+        "rollover_rate_upper_95",
+        "intervention_fraction",
+        "max_tilt_deg",
+    ] {
+        assert_eq!(
+            v["modes"]["off"][field], summary["modes"]["off"][field],
+            "{field}: {v}"
+        );
+    }
+    for group in ["by_platform", "by_slope_deg", "by_told_grip"] {
+        let (ours, theirs) = (&v[group], &summary[group]);
+        let groups = theirs.as_object().unwrap();
+        assert!(!groups.is_empty(), "{group}: {summary}");
+        assert_eq!(
+            ours.as_object().unwrap().len(),
+            groups.len(),
+            "{group}: {v}"
+        );
+        for (name, per_mode) in groups {
+            for field in [
+                "runs",
+                "rollovers",
+                "rollover_rate_upper_95",
+                "intervention_fraction",
+            ] {
+                assert_eq!(
+                    ours[name]["off"][field], per_mode["off"][field],
+                    "{group} {name} {field}"
+                );
+            }
+        }
+    }
     std::fs::remove_dir_all(&d).ok();
 }
