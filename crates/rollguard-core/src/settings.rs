@@ -74,7 +74,12 @@ pub struct Settings {
     /// Measured state older than this fails safe, s; 0 disables. Default 0.25
     /// (the Husky's own cmd_vel timeout).
     pub max_state_age_s: f64,
-    /// Bisection steps of the limit search (λ resolution 2^-n). Default 10.
+    /// Bisection steps of the limit search (λ resolution 2^-n). Default 6
+    /// (1/64 of the command; 10 until 2026-12-18): the kept λ is always one
+    /// whose tube passed, so fewer steps cost distance, never safety, and on
+    /// the three shipped campaigns 6 kept the same distance as 10 within
+    /// 0.2 points for 19–33 % fewer instructions on a rejected command
+    /// (README "Performance").
     pub limit_search_steps: u8,
     /// Time constant of the measured-load observer, s; 0 turns it off. The
     /// IMU's lateral specific force (fed with
@@ -105,7 +110,7 @@ impl Default for Settings {
             limit_stop_hold_s: 0.0,
             limit_release_per_s: 2.0,
             max_state_age_s: 0.25,
-            limit_search_steps: 10,
+            limit_search_steps: 6,
             load_observer_tau_s: 0.3,
         }
     }
