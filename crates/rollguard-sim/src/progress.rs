@@ -43,14 +43,23 @@ impl ShardProgress {
         }
     }
 
-    /// The finished runs.
-    pub fn runs(&self) -> Vec<&Run> {
+    /// The finished runs with their work items.
+    pub fn runs(&self) -> Vec<(usize, &Run)> {
         match self {
             Self::NotStarted => Vec::new(),
-            Self::Partial { runs, .. } => runs.iter().map(|(_, r)| r).collect(),
-            Self::Finished(p) => p.runs.iter().collect(),
+            Self::Partial { runs, .. } => runs.iter().map(|(i, r)| (*i, r)).collect(),
+            Self::Finished(p) => p.manifest.items.iter().copied().zip(&p.runs).collect(),
         }
     }
+}
+
+/// Every finished run of `shards`, in work-item order: the order a
+/// one-process campaign and `merge` hold them in, so sums over them agree
+/// with the merged summary's to the last bit.
+fn in_item_order(shards: &[(PathBuf, ShardProgress)]) -> Vec<&Run> {
+    let mut runs: Vec<(usize, &Run)> = shards.iter().flat_map(|(_, s)| s.runs()).collect();
+    runs.sort_by_key(|(i, _)| *i);
+    runs.into_iter().map(|(_, r)| r).collect()
 }
 
 /// Reads the state of the shard folder `dir`. A finished partial is read
@@ -164,7 +173,7 @@ pub fn campaign_progress(dirs: &[PathBuf]) -> Result<CampaignProgress, PartError
     let not_seen = manifest.as_ref().map_or_else(Vec::new, |m| {
         (1..=m.shard.n).filter(|k| !by_k.contains_key(k)).collect()
     });
-    let runs: Vec<&Run> = shards.iter().flat_map(|(_, s)| s.runs()).collect();
+    let runs = in_item_order(&shards);
     let modes = manifest.as_ref().map_or_else(Vec::new, |m| {
         let per_mode = m.total_items / m.modes.len().max(1);
         m.modes
@@ -214,9 +223,12 @@ impl CampaignProgress {
     /// The finished runs' figures per platform, per 10° slope band and by
     /// whether the told grip can stop the vehicle on the trial's slope, as
     /// `summary.json`'s `by_platform`, `by_slope_deg` and `by_told_grip`
-    /// group them, under those names. The scenario is the one the shards
-    /// ran ([`shard::scenario_as_run`]); `None` where no shard has started.
-    pub fn groups(&self) -> Result<Option<Vec<(&'static str, Groups)>>, PartError> {
+    /// group them, under those names, and whether this binary expands the
+    /// scenario to the plan the shards ran ([`shard::scenario_of`]: where
+    /// it does not, the groups are this binary's reading of the trials);
+    /// `None` where no shard has started.
+    #[allow(clippy::type_complexity)]
+    pub fn groups(&self) -> Result<Option<(Vec<(&'static str, Groups)>, bool)>, PartError> {
         let Some(manifest) = &self.manifest else {
             return Ok(None);
         };
@@ -226,21 +238,20 @@ impl CampaignProgress {
             .find(|(_, s)| s.manifest().is_some())
             .map(|(d, _)| d.clone())
             .unwrap_or_default();
-        let scenario: Scenario = shard::scenario_as_run(manifest, &dir)?;
+        let scenario: Scenario = shard::scenario_of(manifest, &dir)?;
+        let same_plan = shard::plan_hash(&scenario) == manifest.plan_hash;
         let result = CampaignResult {
-            runs: self
-                .shards
-                .iter()
-                .flat_map(|(_, s)| s.runs())
-                .cloned()
-                .collect(),
+            runs: in_item_order(&self.shards).into_iter().cloned().collect(),
             wall_s: 0.0,
             jobs: 0,
         };
-        Ok(Some(vec![
-            ("by_platform", figures_by(&result, by_platform(&scenario))),
-            ("by_slope_deg", figures_by(&result, by_slope(&scenario))),
-            ("by_told_grip", figures_by(&result, by_told_grip(&scenario))),
-        ]))
+        Ok(Some((
+            vec![
+                ("by_platform", figures_by(&result, by_platform(&scenario))),
+                ("by_slope_deg", figures_by(&result, by_slope(&scenario))),
+                ("by_told_grip", figures_by(&result, by_told_grip(&scenario))),
+            ],
+            same_plan,
+        )))
     }
 }

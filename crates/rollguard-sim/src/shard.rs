@@ -944,6 +944,26 @@ pub struct Merged {
 /// its counterfactual settings, and refused if it no longer expands to the
 /// plan the shard ran (a platform file it names has changed).
 pub fn scenario_as_run(manifest: &Manifest, dir: &Path) -> Result<Scenario, PartError> {
+    let scenario = scenario_of(manifest, dir)?;
+    let now = plan_hash(&scenario);
+    if now != manifest.plan_hash {
+        return Err(PartError::PlanChanged {
+            dir: dir.to_path_buf(),
+            now,
+            then: manifest.plan_hash.clone(),
+        });
+    }
+    Ok(scenario)
+}
+
+/// The scenario text of `manifest` (a partial of `dir`) parsed as this
+/// binary parses it, limited to `--trials` and with its counterfactual
+/// settings, and whether it expands to the plan the shard ran. A binary
+/// whose defaults differ from the shards' build (a monitor setting's
+/// default, a changed platform file) expands it to another plan: the
+/// trials' platforms and slopes are the same where only monitor defaults
+/// changed, since those draws do not read them.
+pub fn scenario_of(manifest: &Manifest, dir: &Path) -> Result<Scenario, PartError> {
     let mut scenario = Scenario::parse(
         manifest.scenario_path.as_deref().unwrap_or("(built in)"),
         &manifest.scenario_text,
@@ -957,14 +977,6 @@ pub fn scenario_as_run(manifest: &Manifest, dir: &Path) -> Result<Scenario, Part
     }
     scenario.score_interventions = manifest.counterfactual;
     scenario.counterfactual.horizon_s = manifest.counterfactual_horizon_s;
-    let now = plan_hash(&scenario);
-    if now != manifest.plan_hash {
-        return Err(PartError::PlanChanged {
-            dir: dir.to_path_buf(),
-            now,
-            then: manifest.plan_hash.clone(),
-        });
-    }
     Ok(scenario)
 }
 

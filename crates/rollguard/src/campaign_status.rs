@@ -322,7 +322,20 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
     // parses here (a platform file moved), the totals are still worth
     // printing, and the reason is said.
     let groups = match progress.groups() {
-        Ok(g) => g.unwrap_or_default(),
+        Ok(Some((g, same_plan))) => {
+            if !same_plan {
+                let here = crate::build_info::build_identity();
+                let theirs = progress.manifest.as_ref().map_or("", |m| m.build.as_str());
+                eprintln!(
+                    "rollguard campaign status: warning: this binary (`{here}`) expands the \
+                     scenario to another plan than the shards' build (`{theirs}`) ran: the \
+                     breakdown is by this binary's reading of the trials' platforms and slopes \
+                     (the same where only monitor defaults changed; not where a platform file did)"
+                );
+            }
+            g
+        }
+        Ok(None) => Vec::new(),
         Err(e) => {
             eprintln!("rollguard campaign status: no breakdown by platform or slope: {e}");
             Vec::new()
