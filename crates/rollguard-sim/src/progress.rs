@@ -142,34 +142,12 @@ pub fn campaign_progress(dirs: &[PathBuf]) -> Result<CampaignProgress, PartError
     for d in dirs {
         shards.push((d.clone(), shard_progress(d)?));
     }
-    let mut first: Option<(&Path, &Manifest)> = None;
-    let mut by_k: BTreeMap<usize, &Path> = BTreeMap::new();
-    for (dir, s) in &shards {
-        let Some(m) = s.manifest() else { continue };
-        match first {
-            None => first = Some((dir, m)),
-            Some((first_dir, f)) => {
-                if let Some((field, here, there)) = m.differs(f) {
-                    return Err(PartError::Mismatch {
-                        field,
-                        here_dir: dir.clone(),
-                        here,
-                        first_dir: first_dir.to_path_buf(),
-                        first: there,
-                    });
-                }
-            }
-        }
-        if let Some(earlier) = by_k.insert(m.shard.k, dir) {
-            return Err(PartError::Duplicate {
-                k: m.shard.k,
-                n: m.shard.n,
-                first: earlier.to_path_buf(),
-                second: dir.clone(),
-            });
-        }
-    }
-    let manifest = first.map(|(_, m)| m.clone());
+    let ids: Vec<(&Path, &Manifest)> = shards
+        .iter()
+        .filter_map(|(d, s)| Some((d.as_path(), s.manifest()?)))
+        .collect();
+    let by_k = shard::one_campaign(&ids)?;
+    let manifest = ids.first().map(|(_, m)| (*m).clone());
     let not_seen = manifest.as_ref().map_or_else(Vec::new, |m| {
         (1..=m.shard.n).filter(|k| !by_k.contains_key(k)).collect()
     });

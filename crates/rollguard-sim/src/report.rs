@@ -9,6 +9,7 @@ use std::path::Path;
 
 use serde_json::{json, Value};
 
+use crate::breakdown::GroupFigures;
 use crate::campaign::{lower_bound_95, progress_kept, upper_bound_95, CampaignResult, ModeSummary};
 use crate::scenario::Scenario;
 use crate::trial::{MonitorChoice, TrialResult};
@@ -87,6 +88,35 @@ pub fn by_platform(s: &Scenario) -> impl Fn(usize) -> Option<String> + '_ {
     |t| Some(s.trial_by_index(t)?.platform_name.clone())
 }
 
+/// Groups of trials as `summary.json`'s `by_platform`, `by_slope_deg` and
+/// `by_told_grip` hold them: per group, per mode, the group's figures.
+pub fn groups_json(by: BTreeMap<String, BTreeMap<&'static str, GroupFigures>>) -> Value {
+    let g: serde_json::Map<String, Value> = by
+        .into_iter()
+        .map(|(k, per_mode)| {
+            let per_mode: serde_json::Map<String, Value> = per_mode
+                .into_iter()
+                .map(|(m, g)| {
+                    (
+                        m.to_string(),
+                        json!({
+                            "runs": g.runs,
+                            "rollovers": g.rollovers,
+                            "rollover_rate_upper_95": num(g.rollover_rate_upper_95),
+                            "intervention_fraction": num(g.intervention_fraction),
+                            "distance_kept": opt(g.distance_kept),
+                            "waypoints_kept": opt(g.waypoints_kept),
+                            "intervening_ticks_by_reason": by_reason(&g.intervening_by_reason),
+                        }),
+                    )
+                })
+                .collect();
+            (k, Value::Object(per_mode))
+        })
+        .collect();
+    Value::Object(g)
+}
+
 /// The JSON summary.
 pub fn summary_json(
     scenario: &Scenario,
@@ -139,32 +169,8 @@ pub fn summary_json(
         })
         .collect();
     let table = |f: &dyn Fn(usize) -> Option<String>| json!(rollovers_by(scenario, result, f));
-    let groups = |f: &dyn Fn(usize) -> Option<String>| {
-        let g: serde_json::Map<String, Value> = crate::breakdown::figures_by(result, f)
-            .into_iter()
-            .map(|(k, per_mode)| {
-                let per_mode: serde_json::Map<String, Value> = per_mode
-                    .into_iter()
-                    .map(|(m, g)| {
-                        (
-                            m.to_string(),
-                            json!({
-                                "runs": g.runs,
-                                "rollovers": g.rollovers,
-                                "rollover_rate_upper_95": num(g.rollover_rate_upper_95),
-                                "intervention_fraction": num(g.intervention_fraction),
-                                "distance_kept": opt(g.distance_kept),
-                                "waypoints_kept": opt(g.waypoints_kept),
-                                "intervening_ticks_by_reason": by_reason(&g.intervening_by_reason),
-                            }),
-                        )
-                    })
-                    .collect();
-                (k, Value::Object(per_mode))
-            })
-            .collect();
-        Value::Object(g)
-    };
+    let groups =
+        |f: &dyn Fn(usize) -> Option<String>| groups_json(crate::breakdown::figures_by(result, f));
     let sim_s: f64 = summaries.iter().map(|m| m.sim_time_s).sum();
     let cpu_s: f64 = summaries.iter().map(|m| m.cpu_s).sum();
     json!({

@@ -14,6 +14,7 @@
 //!   `runs.jsonl`. Its presence, consistent with the other two, is what
 //!   makes the shard finished.
 
+use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -801,10 +802,6 @@ pub struct Part {
 
 /// The text of a partial's file, refused past [`MAX_PART_FILE_BYTES`].
 pub fn read_text(path: &Path) -> Result<String, PartError> {
-    read(path)
-}
-
-fn read(path: &Path) -> Result<String, PartError> {
     let io = |error| PartError::Io {
         path: path.to_path_buf(),
         error,
@@ -832,7 +829,7 @@ pub fn read_manifest(dir: &Path) -> Result<Option<Manifest>, PartError> {
     if !path.exists() {
         return Ok(None);
     }
-    let text = read(&path)?;
+    let text = read_text(&path)?;
     Manifest::from_json(&path, &parse_json(&path, &text)?).map(Some)
 }
 
@@ -851,7 +848,7 @@ pub fn read_part(dir: &Path) -> Result<Part, PartError> {
     if !runs_path.exists() {
         return Err(incomplete(format!("no {RUNS}")));
     }
-    let text = read(&runs_path)?;
+    let text = read_text(&runs_path)?;
     let hash = Fnv1a64::of(text.as_bytes());
     if hash != manifest.runs_hash {
         return Err(incomplete(format!(
@@ -875,7 +872,7 @@ pub fn read_part(dir: &Path) -> Result<Part, PartError> {
     if !timing_path.exists() {
         return Err(incomplete(format!("no {TIMING}")));
     }
-    let timing = parse_json(&timing_path, &read(&timing_path)?)?;
+    let timing = parse_json(&timing_path, &read_text(&timing_path)?)?;
     let r = Reader { path: &timing_path };
     let walls = r.list(&timing["run_wall_s"], "run_wall_s")?;
     if walls.len() != runs.len() {
@@ -958,7 +955,7 @@ pub fn scenario_as_run(manifest: &Manifest, dir: &Path) -> Result<Scenario, Part
 
 /// The scenario text of `manifest` (a partial of `dir`) parsed as this
 /// binary parses it, limited to `--trials` and with its counterfactual
-/// settings, and whether it expands to the plan the shard ran. A binary
+/// settings, unchecked against the plan the shard ran. A binary
 /// whose defaults differ from the shards' build (a monitor setting's
 /// default, a changed platform file) expands it to another plan: the
 /// trials' platforms and slopes are the same where only monitor defaults
@@ -980,6 +977,39 @@ pub fn scenario_of(manifest: &Manifest, dir: &Path) -> Result<Scenario, PartErro
     Ok(scenario)
 }
 
+/// Checks that the partials `shards` (folder, manifest) are of one
+/// campaign, every identity field as the first's ([`Manifest::differs`]),
+/// and hold each shard K at most once; returns the folder of each K held.
+pub fn one_campaign<'a>(
+    shards: &[(&'a Path, &'a Manifest)],
+) -> Result<BTreeMap<usize, &'a Path>, PartError> {
+    if let Some(&(first_dir, first)) = shards.first() {
+        for &(dir, m) in &shards[1..] {
+            if let Some((field, here, there)) = m.differs(first) {
+                return Err(PartError::Mismatch {
+                    field,
+                    here_dir: dir.to_path_buf(),
+                    here,
+                    first_dir: first_dir.to_path_buf(),
+                    first: there,
+                });
+            }
+        }
+    }
+    let mut by_k = BTreeMap::new();
+    for &(dir, m) in shards {
+        if let Some(earlier) = by_k.insert(m.shard.k, dir) {
+            return Err(PartError::Duplicate {
+                k: m.shard.k,
+                n: m.shard.n,
+                first: earlier.to_path_buf(),
+                second: dir.to_path_buf(),
+            });
+        }
+    }
+    Ok(by_k)
+}
+
 /// Checks that `parts` are every shard of one campaign exactly once, and
 /// combines their runs.
 pub fn merge(mut parts: Vec<Part>) -> Result<Merged, PartError> {
@@ -990,34 +1020,15 @@ pub fn merge(mut parts: Vec<Part>) -> Result<Merged, PartError> {
         });
     };
     let (first_dir, first) = (first.dir.clone(), first.manifest.clone());
-    for p in &parts[1..] {
-        if let Some((field, here, there)) = p.manifest.differs(&first) {
-            return Err(PartError::Mismatch {
-                field,
-                here_dir: p.dir.clone(),
-                here,
-                first_dir: first_dir.clone(),
-                first: there,
-            });
-        }
-    }
     let n = first.shard.n;
-    let mut by_k: Vec<Option<usize>> = vec![None; n];
-    for (i, p) in parts.iter().enumerate() {
-        let k = p.manifest.shard.k;
-        if let Some(slot) = by_k.get_mut(k - 1) {
-            if let Some(j) = *slot {
-                return Err(PartError::Duplicate {
-                    k,
-                    n,
-                    first: parts[j].dir.clone(),
-                    second: p.dir.clone(),
-                });
-            }
-            *slot = Some(i);
-        }
-    }
-    let missing: Vec<usize> = (1..=n).filter(|&k| by_k[k - 1].is_none()).collect();
+    let missing: Vec<usize> = {
+        let ids: Vec<(&Path, &Manifest)> = parts
+            .iter()
+            .map(|p| (p.dir.as_path(), &p.manifest))
+            .collect();
+        let seen = one_campaign(&ids)?;
+        (1..=n).filter(|k| !seen.contains_key(k)).collect()
+    };
     if !missing.is_empty() {
         return Err(PartError::Missing { n, missing });
     }

@@ -8,7 +8,7 @@ use anyhow::Result;
 use rollguard_sim::progress::{
     campaign_progress, CampaignProgress, Groups, ModeProgress, ShardProgress,
 };
-use rollguard_sim::shard;
+use rollguard_sim::{report, shard};
 use serde_json::{json, Value};
 
 use crate::args;
@@ -154,35 +154,6 @@ fn print_groups(groups: &[(&'static str, Groups)]) {
     }
 }
 
-fn groups_json(groups: &[(&'static str, Groups)]) -> serde_json::Map<String, Value> {
-    groups
-        .iter()
-        .map(|(name, by)| {
-            let by: serde_json::Map<String, Value> = by
-                .iter()
-                .map(|(group, per_mode)| {
-                    let per_mode: serde_json::Map<String, Value> = per_mode
-                        .iter()
-                        .map(|(mode, g)| {
-                            (
-                                mode.to_string(),
-                                json!({
-                                    "runs": g.runs,
-                                    "rollovers": g.rollovers,
-                                    "rollover_rate_upper_95": g.rollover_rate_upper_95,
-                                    "intervention_fraction": g.intervention_fraction,
-                                }),
-                            )
-                        })
-                        .collect();
-                    (group.clone(), Value::Object(per_mode))
-                })
-                .collect();
-            (name.to_string(), Value::Object(by))
-        })
-        .collect()
-}
-
 fn print_text(p: &CampaignProgress, groups: &[(&'static str, Groups)]) {
     let Some(m) = &p.manifest else {
         println!(
@@ -289,7 +260,9 @@ fn to_json(p: &CampaignProgress, groups: &[(&'static str, Groups)]) -> Value {
         "modes": modes,
     });
     if let Some(obj) = v.as_object_mut() {
-        obj.extend(groups_json(groups));
+        for (name, by) in groups {
+            obj.insert(name.to_string(), report::groups_json(by.clone()));
+        }
     }
     v
 }
