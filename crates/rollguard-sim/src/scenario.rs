@@ -451,6 +451,39 @@ fn range_ok(r: [f64; 2], lo: f64, hi: f64) -> bool {
     r.iter().all(|x| x.is_finite()) && r[0] >= lo && r[1] <= hi && r[0] <= r[1]
 }
 
+/// `--trials N` as a filter over the trials in their order: the first N of
+/// each command (constant programs) or of each platform (random programs
+/// and steps). [`Scenario::limit_trials`] applies it to a whole plan; a
+/// shard applies it as the plan is drawn ([`Scenario::parse_keeping`]).
+#[derive(Clone, Debug)]
+pub struct TrialLimit {
+    n: usize,
+    seen: std::collections::HashMap<(String, Option<(u64, u64)>), usize>,
+}
+
+impl TrialLimit {
+    /// The first `n` of each.
+    pub fn new(n: usize) -> Self {
+        Self {
+            n,
+            seen: Default::default(),
+        }
+    }
+
+    /// Whether `trial`, the next in the plan's order, is among them.
+    pub fn admits(&mut self, trial: &PlannedTrial) -> bool {
+        let key = (
+            trial.platform_name.clone(),
+            trial
+                .command
+                .map(|c| (c.v_mps.to_bits(), c.w_radps.to_bits())),
+        );
+        let k = self.seen.entry(key).or_insert(0);
+        *k += 1;
+        *k <= self.n
+    }
+}
+
 impl Scenario {
     /// Reads and validates a scenario file.
     pub fn load(path: &Path) -> Result<Self, ScenarioError> {
@@ -461,12 +494,26 @@ impl Scenario {
 
     /// Parses and validates scenario text (`path` names it in errors).
     pub fn parse(path: &str, text: &str) -> Result<Self, ScenarioError> {
+        Self::parse_keeping(path, text, &mut |_| true)
+    }
+
+    /// [`Scenario::parse`], holding only the trials `keep` accepts: every
+    /// trial is still drawn, in order and with its index in the full
+    /// scenario, and shown to `keep` as it is drawn, but only those it
+    /// accepts stay in [`Scenario::trials`]. A shard of a large campaign
+    /// so holds its own share of the plan, not the whole of it
+    /// ([`crate::shard::ShardPlan`]).
+    pub fn parse_keeping(
+        path: &str,
+        text: &str,
+        keep: &mut dyn FnMut(&PlannedTrial) -> bool,
+    ) -> Result<Self, ScenarioError> {
         let raw: RawScenario = toml::from_str(text).map_err(|e| ScenarioError::Parse {
             path: path.into(),
             // The parser quotes the offending line of the file.
             message: rollguard_config::files::printable(&e.to_string()),
         })?;
-        Self::from_raw(path, raw)
+        Self::from_raw_keeping(path, raw, keep)
     }
 
     /// Scenario text with one `[monitor]` key set to a number, as `rollguard
@@ -536,6 +583,16 @@ impl Scenario {
     /// Relative platform paths (`name`, `monitor_platform`) are taken
     /// relative to the folder of `path`, the scenario file.
     pub fn from_raw(path: &str, raw: RawScenario) -> Result<Self, ScenarioError> {
+        Self::from_raw_keeping(path, raw, &mut |_| true)
+    }
+
+    /// [`Scenario::from_raw`], holding only the trials `keep` accepts (see
+    /// [`Scenario::parse_keeping`]).
+    pub fn from_raw_keeping(
+        path: &str,
+        raw: RawScenario,
+        keep: &mut dyn FnMut(&PlannedTrial) -> bool,
+    ) -> Result<Self, ScenarioError> {
         check(
             path,
             "name",
@@ -880,6 +937,7 @@ impl Scenario {
         }
 
         let mut trials = Vec::new();
+        let mut drawn = 0_usize;
         let mut rng = Rng::new(raw.seed);
         // The folds in the ground draw from a stream of their own: adding
         // them leaves every other draw of every trial as it was.
@@ -993,8 +1051,8 @@ impl Scenario {
                 }),
                 _ => None,
             };
-            trials.push(PlannedTrial {
-                index: trials.len(),
+            let trial = PlannedTrial {
+                index: drawn,
                 platform_name: e.label.clone(),
                 nominal: e.believed,
                 truth,
@@ -1013,7 +1071,11 @@ impl Scenario {
                 command,
                 duration_s,
                 noise_seed,
-            });
+            };
+            drawn += 1;
+            if keep(&trial) {
+                trials.push(trial);
+            }
         };
         match &raw.autonomy {
             RawAutonomy::Constant {
@@ -1214,20 +1276,47 @@ impl Scenario {
     /// Keeps the first `n` trials of each command (constant programs) or the
     /// first `n` per platform (random programs).
     pub fn limit_trials(&mut self, n: usize) {
-        let mut seen: std::collections::HashMap<(String, Option<(u64, u64)>), usize> =
-            Default::default();
-        self.trials.retain(|t| {
-            let key = (
-                t.platform_name.clone(),
-                t.command.map(|c| (c.v_mps.to_bits(), c.w_radps.to_bits())),
-            );
-            let k = seen.entry(key).or_insert(0);
-            *k += 1;
-            *k <= n
-        });
+        let mut limit = TrialLimit::new(n);
+        self.trials.retain(|t| limit.admits(t));
         // Each kept trial keeps its index in the full scenario: one identity
         // for a trial everywhere (`sim --trial K` runs the same trial that
         // `runs.csv` lists as K, with or without `--trials`).
+    }
+
+    /// The scenario without its trials: everything else a plan is made of
+    /// (what [`crate::shard::plan_hash`] hashes beside the trials).
+    pub fn without_trials(&self) -> Scenario {
+        // Every field named, so a field added later is not left out.
+        let Scenario {
+            name,
+            description,
+            seed,
+            monitor,
+            sensors,
+            actuation_latency_s,
+            tick_s,
+            settle_s,
+            set_down,
+            rollover_tilt_rad,
+            counterfactual,
+            score_interventions,
+            trials: _,
+        } = self;
+        Scenario {
+            name: name.clone(),
+            description: description.clone(),
+            seed: *seed,
+            monitor: *monitor,
+            sensors: *sensors,
+            actuation_latency_s: *actuation_latency_s,
+            tick_s: *tick_s,
+            settle_s: *settle_s,
+            set_down: *set_down,
+            rollover_tilt_rad: *rollover_tilt_rad,
+            counterfactual: *counterfactual,
+            score_interventions: *score_interventions,
+            trials: Vec::new(),
+        }
     }
 
     /// The trial whose index (its identity in the full scenario) is

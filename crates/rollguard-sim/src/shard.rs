@@ -22,7 +22,7 @@ use rollguard_core::{Reason, REASON_KINDS};
 use serde_json::{json, Value};
 
 use crate::campaign::{work_items, CampaignResult, Run};
-use crate::scenario::{Scenario, ScenarioError};
+use crate::scenario::{PlannedTrial, Scenario, ScenarioError, TrialLimit};
 use crate::trial::{Counterfactual, MonitorChoice, Onset, TrialResult};
 use crate::vehicle::RollDirection;
 
@@ -234,11 +234,143 @@ impl std::fmt::Write for Fnv1a64 {
 
 /// The hash of what a scenario expands to after `--trials` and the
 /// counterfactual options: every trial's platforms, physics, program and
-/// seeds (its `Debug` form, whose floats print exactly).
+/// seeds, in order, then the rest of the scenario (each in its `Debug`
+/// form, whose floats print exactly).
 pub fn plan_hash(scenario: &Scenario) -> String {
-    let mut h = Fnv1a64::default();
-    let _ = write!(h, "{scenario:?}");
-    h.hex()
+    let mut h = PlanHasher::default();
+    for t in &scenario.trials {
+        h.add(t);
+    }
+    h.finish(&scenario.without_trials())
+}
+
+/// [`plan_hash`] taken as the trials are drawn, without holding them: add
+/// each trial of the plan in order, then finish with the scenario's other
+/// fields ([`Scenario::without_trials`]).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct PlanHasher(Fnv1a64);
+
+impl PlanHasher {
+    /// Adds the plan's next trial.
+    pub fn add(&mut self, trial: &PlannedTrial) {
+        let _ = write!(self.0, "{trial:?}");
+    }
+
+    /// The hash, given the scenario's other fields.
+    pub fn finish(mut self, rest: &Scenario) -> String {
+        let _ = write!(self.0, "{:?}", rest.without_trials());
+        self.0.hex()
+    }
+}
+
+/// A shard's share of a campaign's plan, drawn without holding the rest of
+/// it: the scenario text is expanded twice, once to count and hash the
+/// plan as run (after `--trials`) and once keeping only the trials this
+/// shard's work items run. Its memory so grows with the shard, not with
+/// the campaign (a 100,000-trial plan is about 150 MB whole).
+#[derive(Clone, Debug)]
+pub struct ShardPlan {
+    /// The scenario holding only the shard's trials (each with its index
+    /// in the full scenario), with the counterfactual options set.
+    pub scenario: Scenario,
+    /// Trials in the whole plan as run (after `--trials`).
+    pub trials: usize,
+    /// The position in the whole plan of each of `scenario.trials`.
+    pub positions: Vec<usize>,
+    /// [`plan_hash`] of the whole plan as run.
+    pub plan_hash: String,
+    /// The modes, in order.
+    pub modes: Vec<MonitorChoice>,
+    /// The shard.
+    pub shard: ShardSpec,
+}
+
+/// How a campaign is run, beside its scenario text: what `rollguard
+/// campaign` takes from its options.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunOptions {
+    /// The modes, in order.
+    pub modes: Vec<MonitorChoice>,
+    /// `--trials`.
+    pub trials_limit: Option<usize>,
+    /// `--counterfactual`.
+    pub counterfactual: bool,
+    /// `--counterfactual-horizon-s`, if given.
+    pub horizon_s: Option<f64>,
+}
+
+impl RunOptions {
+    /// Sets the counterfactual options on `scenario`.
+    pub fn apply(&self, scenario: &mut Scenario) {
+        scenario.score_interventions = self.counterfactual;
+        if let Some(h) = self.horizon_s {
+            scenario.counterfactual.horizon_s = h;
+        }
+    }
+}
+
+impl ShardPlan {
+    /// Draws shard `shard`'s share of the campaign of the scenario `text`
+    /// (`path` names it in errors) run with `options`.
+    pub fn expand(
+        path: &str,
+        text: &str,
+        options: &RunOptions,
+        shard: ShardSpec,
+    ) -> Result<Self, ScenarioError> {
+        let limit = || options.trials_limit.map(TrialLimit::new);
+        // First pass: count and hash the plan as run, holding nothing.
+        let (mut trials, mut hasher, mut lim) = (0_usize, PlanHasher::default(), limit());
+        let mut rest = Scenario::parse_keeping(path, text, &mut |t| {
+            if lim.as_mut().is_none_or(|l| l.admits(t)) {
+                hasher.add(t);
+                trials += 1;
+            }
+            false
+        })?;
+        options.apply(&mut rest);
+        let plan_hash = hasher.finish(&rest);
+        // Second pass: keep the trials some mode's work item of this shard
+        // runs (item = mode × trials + position).
+        let modes = options.modes.len();
+        let (mut position, mut positions, mut lim) = (0_usize, Vec::new(), limit());
+        let mut scenario = Scenario::parse_keeping(path, text, &mut |t| {
+            if !lim.as_mut().is_none_or(|l| l.admits(t)) {
+                return false;
+            }
+            let p = position;
+            position += 1;
+            let held = (0..modes).any(|m| shard.holds(m * trials + p));
+            if held {
+                positions.push(p);
+            }
+            held
+        })?;
+        options.apply(&mut scenario);
+        Ok(Self {
+            scenario,
+            trials,
+            positions,
+            plan_hash,
+            modes: options.modes.clone(),
+            shard,
+        })
+    }
+
+    /// Work items in the whole campaign.
+    pub fn total_items(&self) -> usize {
+        self.trials * self.modes.len()
+    }
+
+    /// The work item `item` of the whole campaign's list ([`work_items`])
+    /// as (mode, position in `self.scenario.trials`), or None if this
+    /// shard does not hold its trial.
+    pub fn work(&self, item: usize) -> Option<(MonitorChoice, usize)> {
+        let trials = self.trials.max(1);
+        let mode = *self.modes.get(item / trials)?;
+        let k = self.positions.binary_search(&(item % trials)).ok()?;
+        Some((mode, k))
+    }
 }
 
 /// What campaign a partial belongs to, and what it holds.
@@ -282,30 +414,28 @@ pub struct Manifest {
 }
 
 impl Manifest {
-    /// The manifest of `shard` of a campaign of `scenario` (as run: limited
-    /// and with its counterfactual settings) read from `path` (`None`:
-    /// built in) whose text is `text`.
-    #[allow(clippy::too_many_arguments)]
+    /// The manifest of `plan.shard`'s share `plan` of a campaign of the
+    /// scenario read from `path` (`None`: built in) whose text is `text`,
+    /// run with `options`.
     pub fn new(
-        scenario: &Scenario,
+        plan: &ShardPlan,
         path: Option<&str>,
         text: &str,
-        modes: &[MonitorChoice],
-        trials_limit: Option<usize>,
-        shard: ShardSpec,
+        options: &RunOptions,
         version: &str,
         build: &str,
     ) -> Self {
-        let total = work_items(scenario, modes).len();
+        let (scenario, shard) = (&plan.scenario, plan.shard);
+        let total = plan.total_items();
         Self {
             scenario_name: scenario.name.clone(),
             scenario_path: path.map(str::to_string),
             scenario_text: text.to_string(),
             scenario_hash: Fnv1a64::of(text.as_bytes()),
-            plan_hash: plan_hash(scenario),
+            plan_hash: plan.plan_hash.clone(),
             seed: scenario.seed,
-            modes: modes.to_vec(),
-            trials_limit,
+            modes: options.modes.clone(),
+            trials_limit: options.trials_limit,
             counterfactual: scenario.score_interventions,
             counterfactual_horizon_s: scenario.counterfactual.horizon_s,
             close_tip_fraction: scenario.counterfactual.close_tip_fraction,

@@ -736,3 +736,64 @@ fn a_vehicle_standing_past_its_believed_limit_is_held_not_sped_up_on_odometry_no
         assert!(!r.rolled && r.max_tilt_deg < 2.0, "{mode:?}: {r:?}");
     }
 }
+
+/// Issue 13: every shard expanded the whole plan (1.46 kB a trial: 25 MB
+/// per shard of the 10,010-trial field campaign, 150 MB at the 100,000
+/// trials a scenario may have), so a shard's memory grew with the
+/// campaign. A shard now draws the plan keeping only its own trials: they
+/// must be exactly the whole plan's, its work items must name the same
+/// (mode, trial) as the whole list's, and the plan hash it records must be
+/// the whole plan's, which merge recomputes.
+#[test]
+fn a_shard_holds_only_its_own_trials_and_the_whole_plans_identity() {
+    use rollguard_sim::campaign::work_items;
+    use rollguard_sim::shard::{plan_hash, RunOptions, ShardPlan, ShardSpec};
+    let field = include_str!("../../../scenarios/field.toml");
+    let modes = vec![
+        MonitorChoice::Off,
+        MonitorChoice::Brake,
+        MonitorChoice::Limit,
+    ];
+    for (text, limit, n) in [(PAPER, Some(2), 5), (field, None, 7), (field, Some(3), 4)] {
+        let options = RunOptions {
+            modes: modes.clone(),
+            trials_limit: limit,
+            counterfactual: true,
+            horizon_s: Some(2.0),
+        };
+        let mut whole = Scenario::parse("s.toml", text).unwrap();
+        if let Some(k) = limit {
+            whole.limit_trials(k);
+        }
+        options.apply(&mut whole);
+        let all = work_items(&whole, &modes);
+        let mut drawn = vec![0; whole.trials.len()];
+        for k in 1..=n {
+            let spec = ShardSpec { k, n };
+            let plan = ShardPlan::expand("s.toml", text, &options, spec).unwrap();
+            assert_eq!(plan.plan_hash, plan_hash(&whole), "shard {k}/{n}");
+            assert_eq!(plan.total_items(), all.len());
+            assert!(
+                plan.scenario.trials.len() < whole.trials.len(),
+                "shard {k}/{n} holds {} of {} trials",
+                plan.scenario.trials.len(),
+                whole.trials.len()
+            );
+            for item in spec.items(all.len()) {
+                let (mode, t) = all[item];
+                let (m, kept) = plan.work(item).unwrap();
+                assert_eq!(m, mode, "item {item}");
+                let ours = &plan.scenario.trials[kept];
+                assert_eq!(format!("{ours:?}"), format!("{:?}", whole.trials[t]));
+                drawn[t] += 1;
+            }
+            // Nothing it does not run.
+            assert!(plan.scenario.trials.iter().all(|t| (0..all.len())
+                .filter(|&i| spec.holds(i))
+                .any(|i| whole.trials[all[i].1].index == t.index)));
+            assert!(plan.scenario.score_interventions);
+            assert_eq!(plan.scenario.counterfactual.horizon_s, 2.0);
+        }
+        assert!(drawn.iter().all(|&d| d == modes.len()), "{drawn:?}");
+    }
+}

@@ -8,11 +8,11 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use rollguard_sim::campaign::{
-    run_campaign, run_items_with, spec_for, summarize, work_items, CampaignResult, ModeSummary,
+    run_campaign, run_items_with, spec_for, summarize, CampaignResult, ModeSummary,
 };
 use rollguard_sim::report;
 use rollguard_sim::scenario::{Scenario, MAX_COUNTERFACTUAL_HORIZON_S};
-use rollguard_sim::shard::{self, Manifest, ShardSpec};
+use rollguard_sim::shard::{self, Manifest, RunOptions, ShardPlan, ShardSpec};
 use rollguard_sim::trial::{run_trial, MonitorChoice};
 use serde_json::json;
 
@@ -311,19 +311,42 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
         }
     }
     let (source, text) = scenario_text(&scenario_path)?;
-    let mut scenario = Scenario::parse(&source, &text).map_err(|e| UsageError(e.to_string()))?;
-    if let Some(n) = trials {
-        scenario.limit_trials(n);
-    }
-    scenario.score_interventions = counterfactual;
-    if let Some(h) = horizon_s {
-        scenario.counterfactual.horizon_s = h;
-    }
+    let options = RunOptions {
+        modes: modes.clone(),
+        trials_limit: trials,
+        counterfactual,
+        horizon_s,
+    };
     let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let mut inputs = Inputs::default();
     if let Some(p) = &scenario_path {
         inputs.add(p);
     }
+    if let (Some(spec), None) = (shard_spec, &sweep) {
+        // A shard draws the plan without holding the trials of other
+        // shards: its memory grows with the shard, not the campaign.
+        let plan = ShardPlan::expand(&source, &text, &options, spec)
+            .map_err(|e| UsageError(e.to_string()))?;
+        let out = out.unwrap_or_else(|| {
+            PathBuf::from("out")
+                .join(&plan.scenario.name)
+                .join(format!("part-{}-of-{}", spec.k, spec.n))
+        });
+        let manifest = Manifest::new(
+            &plan,
+            Some(&source),
+            &text,
+            &options,
+            env!("CARGO_PKG_VERSION"),
+            &build_identity(),
+        );
+        return run_shard(&plan, manifest, jobs, &inputs, &out, as_json);
+    }
+    let mut scenario = Scenario::parse(&source, &text).map_err(|e| UsageError(e.to_string()))?;
+    if let Some(n) = trials {
+        scenario.limit_trials(n);
+    }
+    options.apply(&mut scenario);
     if let Some(sweep) = &sweep {
         if shard_spec.is_some() {
             return Err(UsageError(
@@ -344,24 +367,6 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
             jobs,
         };
         return crate::sweep::run(&plan, sweep, &inputs, &out, as_json);
-    }
-    if let Some(spec) = shard_spec {
-        let out = out.unwrap_or_else(|| {
-            PathBuf::from("out")
-                .join(&scenario.name)
-                .join(format!("part-{}-of-{}", spec.k, spec.n))
-        });
-        let manifest = Manifest::new(
-            &scenario,
-            Some(&source),
-            &text,
-            &modes,
-            trials,
-            spec,
-            env!("CARGO_PKG_VERSION"),
-            &build_identity(),
-        );
-        return run_shard(&scenario, manifest, jobs, &inputs, &out, as_json);
     }
     let out = out.unwrap_or_else(|| PathBuf::from("out").join(&scenario.name));
     outputs::prepare_dir(&inputs, "--out", &out, &OUTPUTS)?;
@@ -384,7 +389,7 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
 
 /// Runs one shard into `out`, or skips it if `out` holds it finished.
 fn run_shard(
-    scenario: &Scenario,
+    plan: &ShardPlan,
     manifest: Manifest,
     jobs: usize,
     inputs: &Inputs,
@@ -403,6 +408,7 @@ fn run_shard(
             shard::LOCK,
         ],
     )?;
+    let scenario = &plan.scenario;
     let spec = manifest.shard;
     // Held to the end of this function: one process runs a shard's folder.
     let _lock = lock_shard(out, &format!("{}/{}", spec.k, spec.n))?;
@@ -446,10 +452,9 @@ fn run_shard(
     if old.exists() {
         std::fs::remove_file(&old).with_context(|| format!("removing {}", old.display()))?;
     }
-    let all = work_items(scenario, &manifest.modes);
     let expected = |item: usize| {
-        all.get(item)
-            .and_then(|&(m, t)| Some((m, scenario.trials.get(t)?.index)))
+        plan.work(item)
+            .and_then(|(m, t)| Some((m, scenario.trials.get(t)?.index)))
     };
     let journal_path = out.join(shard::JOURNAL);
     let mut resumed = match std::fs::read_to_string(&journal_path) {
@@ -481,7 +486,17 @@ fn run_shard(
         .copied()
         .filter(|i| resumed.binary_search_by_key(i, |(j, _)| *j).is_err())
         .collect();
-    let work: Vec<_> = todo.iter().filter_map(|&i| all.get(i).copied()).collect();
+    let work = todo
+        .iter()
+        .map(|&i| plan.work(i))
+        .collect::<Option<Vec<_>>>()
+        .ok_or_else(|| {
+            anyhow::anyhow!(
+                "shard {}/{}: its plan does not hold every item it lists",
+                spec.k,
+                spec.n
+            )
+        })?;
     let tty = std::io::stderr().is_terminal();
     if !tty {
         eprintln!(
@@ -490,7 +505,7 @@ fn run_shard(
             spec.k,
             spec.n,
             manifest.items.len(),
-            all.len(),
+            manifest.total_items,
             if resumed.is_empty() {
                 String::new()
             } else {
