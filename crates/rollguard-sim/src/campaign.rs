@@ -71,6 +71,7 @@ pub fn spec_for(
         counterfactual: scenario
             .score_interventions
             .then_some(scenario.counterfactual),
+        outage: trial.outage,
     }
 }
 

@@ -8,6 +8,7 @@ pub mod autonomy;
 pub mod breakdown;
 pub mod campaign;
 pub mod controller;
+pub mod outage;
 pub mod progress;
 pub mod record;
 pub mod report;

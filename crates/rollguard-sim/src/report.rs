@@ -211,7 +211,7 @@ pub fn summary_json(
 
 /// One CSV row per run.
 pub fn runs_csv(scenario: &Scenario, result: &CampaignResult) -> String {
-    let mut s = String::from("mode,trial,platform,program,cmd_v_mps,cmd_w_radps,slope_deg,friction,start_heading_deg,rolled,roll_time_s,roll_direction,max_tilt_deg,liftoff_s,distance_m,sim_time_s,safeable_s,critical_s,unsafe_s,unknown_s,intervention_fraction,waypoints_reached,waypoints_total,wall_s,intervening_ticks,onsets,onsets_needed,onsets_close,distance_kept,waypoints_kept,waypoint_time_s,waypoint_time_off_s,edge_distance_m,edge_bearing_deg,edge_fold_deg,past_edge_s\n");
+    let mut s = String::from("mode,trial,platform,program,cmd_v_mps,cmd_w_radps,slope_deg,friction,start_heading_deg,rolled,roll_time_s,roll_direction,max_tilt_deg,liftoff_s,distance_m,sim_time_s,safeable_s,critical_s,unsafe_s,unknown_s,intervention_fraction,waypoints_reached,waypoints_total,wall_s,intervening_ticks,onsets,onsets_needed,onsets_close,distance_kept,waypoints_kept,waypoint_time_s,waypoint_time_off_s,edge_distance_m,edge_bearing_deg,edge_fold_deg,past_edge_s,outage_start_s,outage_duration_s,outage_inputs\n");
     let off = result.off_results();
     let opt = |x: Option<f64>, digits: usize| x.map_or(String::new(), |v| format!("{v:.digits$}"));
     for r in &result.runs {
@@ -269,7 +269,7 @@ pub fn runs_csv(scenario: &Scenario, result: &CampaignResult) -> String {
         let _ = s.pop();
         let _ = writeln!(
             s,
-            ",{},{},{},{},{},{},{},{},{},{},{},{}",
+            ",{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             x.intervening_ticks,
             x.onsets.len(),
             count(|c| c.rolled),
@@ -282,6 +282,9 @@ pub fn runs_csv(scenario: &Scenario, result: &CampaignResult) -> String {
             opt(t.physics.edge.map(|e| e.bearing_rad.to_degrees()), 1),
             opt(t.physics.edge.map(|e| e.fold_rad.to_degrees()), 2),
             opt(t.physics.edge.map(|_| x.past_edge_s), 2),
+            opt(t.outage.map(|o| o.start_s), 3),
+            opt(t.outage.map(|o| o.duration_s), 3),
+            t.outage.map_or("", |o| o.inputs.as_str()),
         );
     }
     s

@@ -10,6 +10,7 @@ use rollguard_core::{IndexForm, Payload, Platform, RolloverIndex, Settings, Twis
 use serde::Deserialize;
 
 use crate::autonomy::{random_program, teleop_program, Program};
+use crate::outage::{OutageInputs, SensorOutage, NODE_SENSOR_TIMEOUT_S};
 use crate::rng::Rng;
 use crate::sensors::SensorSettings;
 use crate::trial::{CounterfactualSettings, SetDown};
@@ -73,6 +74,32 @@ pub struct RawScenario {
     pub monitor: RawMonitor,
     #[serde(default)]
     pub scoring: RawScoring,
+    #[serde(default)]
+    pub faults: RawFaults,
+}
+
+/// `[faults]`: a sensor outage in every trial, the monitor fed as the ROS
+/// node feeds it ([`crate::outage`]). Absent: no outage.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawFaults {
+    /// When the outage starts, s after the program starts: drawn per trial
+    /// from this [lo, hi] within [0, 3600]. Set with `outage_duration_s`,
+    /// or neither.
+    #[serde(default)]
+    pub outage_start_s: Option<[f64; 2]>,
+    /// How long it lasts, s: drawn per trial from this [lo, hi] within
+    /// (0, 600].
+    #[serde(default)]
+    pub outage_duration_s: Option<[f64; 2]>,
+    /// Which inputs it silences, one drawn per trial from this list of
+    /// `"odometry"`, `"imu"`, `"both"`; default `["both"]`.
+    #[serde(default)]
+    pub outage_inputs: Option<Vec<String>>,
+    /// Age past which an input counts as failed, s, in (0, 5]; default
+    /// 0.25, the node's `[node.timeouts]` `odom_s` and `imu_s`.
+    #[serde(default)]
+    pub stale_after_s: Option<f64>,
 }
 
 /// `[scoring]`: how `rollguard campaign --counterfactual` scores each
@@ -160,6 +187,9 @@ pub const DEFAULT_PGS_ITERATIONS: usize = 8;
 
 /// The random stream of the folds in the ground (`terrain.edge_*`).
 const EDGE_STREAM: u64 = 0x0ED6E;
+
+/// The random stream of the sensor outages (`[faults]`).
+const FAULT_STREAM: u64 = 0xFA17;
 
 /// Draws of a start heading before `terrain.start_static_index_max` gives up
 /// (and keeps the last draw).
@@ -289,6 +319,8 @@ pub struct PlannedTrial {
     pub duration_s: f64,
     /// Seed of the sensor noise.
     pub noise_seed: u64,
+    /// Its sensor outage (`[faults]`), if any.
+    pub outage: Option<SensorOutage>,
 }
 
 /// A validated scenario.
@@ -445,6 +477,97 @@ fn check_trial_count(path: &str, factors: &[usize]) -> Result<(), ScenarioError>
             shown.join(" × ")
         ),
     )
+}
+
+/// `[faults]`, validated: what each trial's outage is drawn from.
+struct Faults {
+    start_s: [f64; 2],
+    duration_s: [f64; 2],
+    inputs: Vec<OutageInputs>,
+    stale_after_s: f64,
+}
+
+impl Faults {
+    fn draw(&self, rng: &mut Rng) -> SensorOutage {
+        let start_s = rng.uniform(self.start_s[0], self.start_s[1]);
+        let duration_s = rng.uniform(self.duration_s[0], self.duration_s[1]);
+        let k = (rng.next_u64() % self.inputs.len().max(1) as u64) as usize;
+        SensorOutage {
+            start_s,
+            duration_s,
+            inputs: self.inputs.get(k).copied().unwrap_or(OutageInputs::Both),
+            stale_after_s: self.stale_after_s,
+        }
+    }
+}
+
+fn faults_of(path: &str, raw: &RawFaults) -> Result<Option<Faults>, ScenarioError> {
+    let (start_s, duration_s) = match (raw.outage_start_s, raw.outage_duration_s) {
+        (Some(s), Some(d)) => (s, d),
+        (None, None) => {
+            check(
+                path,
+                "faults.outage_start_s",
+                raw.outage_inputs.is_none() && raw.stale_after_s.is_none(),
+                "set with faults.outage_duration_s when outage_inputs or stale_after_s is",
+                "neither",
+            )?;
+            return Ok(None);
+        }
+        (s, d) => {
+            check(
+                path,
+                "faults.outage_duration_s",
+                false,
+                "faults.outage_start_s and faults.outage_duration_s together, or neither",
+                format!("outage_start_s {s:?}, outage_duration_s {d:?}"),
+            )?;
+            return Ok(None);
+        }
+    };
+    check(
+        path,
+        "faults.outage_start_s",
+        range_ok(start_s, 0.0, MAX_TRIAL_DURATION_S),
+        "an ordered [lo, hi] within [0, 3600] s",
+        format!("{start_s:?}"),
+    )?;
+    check(
+        path,
+        "faults.outage_duration_s",
+        range_ok(duration_s, 0.0, 600.0) && duration_s[0] > 0.0,
+        "an ordered [lo, hi] within (0, 600] s",
+        format!("{duration_s:?}"),
+    )?;
+    let names = raw
+        .outage_inputs
+        .clone()
+        .unwrap_or_else(|| vec!["both".to_string()]);
+    let inputs: Vec<OutageInputs> = names
+        .iter()
+        .filter_map(|n| OutageInputs::parse(n))
+        .collect();
+    check(
+        path,
+        "faults.outage_inputs",
+        !names.is_empty() && inputs.len() == names.len(),
+        "a non-empty list of \"odometry\", \"imu\", \"both\"",
+        format!("{names:?}"),
+    )?;
+    let stale_after_s = raw.stale_after_s.unwrap_or(NODE_SENSOR_TIMEOUT_S);
+    check(
+        path,
+        "faults.stale_after_s",
+        stale_after_s.is_finite() && stale_after_s > 0.0 && stale_after_s <= 5.0,
+        "in (0, 5] s",
+        stale_after_s,
+    )?;
+    Ok(Some(Faults {
+        start_s,
+        duration_s,
+        inputs,
+        stale_after_s,
+    }))
 }
 
 fn range_ok(r: [f64; 2], lo: f64, hi: f64) -> bool {
@@ -708,6 +831,7 @@ impl Scenario {
                 format!("edge_distance_m {d:?}, edge_fold_deg {f:?}"),
             )?,
         }
+        let faults = faults_of(path, &raw.faults)?;
         let pt = &raw.perturbation;
         check(
             path,
@@ -942,6 +1066,8 @@ impl Scenario {
         // The folds in the ground draw from a stream of their own: adding
         // them leaves every other draw of every trial as it was.
         let mut edge_rng = Rng::stream(raw.seed, EDGE_STREAM);
+        // The outages too: a scenario with `[faults]` has the same trials.
+        let mut fault_rng = Rng::stream(raw.seed, FAULT_STREAM);
         let sensors = SensorSettings {
             odom_v_noise_mps: s.odom_v_noise_mps,
             odom_w_noise_radps: s.odom_w_noise_radps,
@@ -1071,6 +1197,7 @@ impl Scenario {
                 command,
                 duration_s,
                 noise_seed,
+                outage: faults.as_ref().map(|f| f.draw(&mut fault_rng)),
             };
             drawn += 1;
             if keep(&trial) {

@@ -17,6 +17,7 @@ use rollguard_core::{
 
 use crate::autonomy::{Autonomy, Program};
 use crate::controller::DiffDrive;
+use crate::outage::{Feed, SensorFeed, SensorOutage};
 use crate::sensors::{SensorSample, SensorSettings, Sensors};
 use crate::vehicle::{PhysicsSettings, RollDirection, Truth, World};
 
@@ -158,6 +159,9 @@ pub struct TrialSpec {
     pub record_trace: bool,
     /// Score every intervention onset by its counterfactual (None: don't).
     pub counterfactual: Option<CounterfactualSettings>,
+    /// A sensor outage the monitor is fed through (None: every reading
+    /// reaches it).
+    pub outage: Option<SensorOutage>,
 }
 
 /// How intervention onsets are scored (`rollguard campaign
@@ -566,6 +570,7 @@ pub fn run_trial(spec: &TrialSpec) -> Result<TrialResult, TrialError> {
     // Whether the previous tick intervened, and whether the stretch it
     // belongs to has come to a stop yet.
     let (mut was_intervening, mut stopped) = (false, false);
+    let mut outage_feed = spec.outage.map(SensorFeed::new);
     for tick_index in 0..n_ticks {
         let reached_before = plant.autonomy.waypoints_reached();
         let Sensed {
@@ -578,7 +583,11 @@ pub fn run_trial(spec: &TrialSpec) -> Result<TrialResult, TrialError> {
         if plant.autonomy.waypoints_reached() > reached_before {
             result.waypoint_times_s.push(t);
         }
+        let fed = outage_feed.as_mut().map(|f| f.feed(now, t, sample));
         let decision = monitor.as_mut().map(|guard| {
+            if let Some(fed) = fed {
+                return step_through_outage(guard, now, fed, command);
+            }
             if let (Guard::Rollguard(m), Some(s)) = (&mut *guard, sample) {
                 // A rejected sample makes the monitor fail safe by itself.
                 let _ = m.observe_specific_force(s.stamp_s, s.specific_force_mps2);
@@ -695,6 +704,49 @@ pub fn run_trial(spec: &TrialSpec) -> Result<TrialResult, TrialError> {
     result.physics_steps = plant.physics_steps;
     result.wall_s = wall.elapsed().as_secs_f64();
     Ok(result)
+}
+
+/// One tick of `guard` fed through a sensor outage ([`SensorFeed`]): the
+/// IMU observed where it delivered, the state stepped while every input is
+/// within the node's timeout, the fail-safe past it, as the ROS node
+/// steps the monitor. A baseline is stepped with the aged state (it has no
+/// fail-safe of its own), or a standstill reading once it is past the
+/// timeout.
+fn step_through_outage(
+    guard: &mut Guard,
+    now_s: f64,
+    fed: Option<Feed>,
+    command: Twist,
+) -> rollguard_core::Decision {
+    // No reading yet: an infinitely old one (fails safe), as without one.
+    let unread = MeasuredState {
+        twist: Twist::ZERO,
+        attitude: rollguard_core::Attitude::LEVEL,
+        stamp_s: f64::NEG_INFINITY,
+    };
+    match (guard, fed) {
+        (Guard::Rollguard(m), Some(Feed::State { state, imu })) => {
+            if let Some(s) = imu {
+                let _ = m.observe_specific_force(s.stamp_s, s.specific_force_mps2);
+                let _ = m.observe_angular_velocity(s.stamp_s, s.angular_rate_radps);
+            }
+            m.step(now_s, &state, command)
+        }
+        (
+            Guard::Rollguard(m),
+            Some(Feed::FailSafe {
+                age_s,
+                measured_v_mps,
+            }),
+        ) => m.step_fail_safe(
+            now_s,
+            rollguard_core::Reason::StaleState { age_s },
+            measured_v_mps,
+        ),
+        (Guard::Rollguard(m), None) => m.step(now_s, &unread, command),
+        (Guard::Baseline(b), Some(Feed::State { state, .. })) => b.step(&state, command),
+        (Guard::Baseline(b), _) => b.step(&unread, command),
+    }
 }
 
 /// Below this planar speed (and [`STOP_TURN_RADPS`]) the chassis counts as

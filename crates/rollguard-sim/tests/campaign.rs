@@ -182,6 +182,35 @@ fn bad_scenario_values_name_the_key() {
             "{e}"
         );
     }
+    for (faults, key, shown) in [
+        ("outage_start_s = [1.0, 2.0]", "faults.outage_duration_s", "together"),
+        (
+            "outage_start_s = [3.0, 2.0]\noutage_duration_s = [1.0, 2.0]",
+            "faults.outage_start_s",
+            "[3.0, 2.0]",
+        ),
+        (
+            "outage_start_s = [1.0, 2.0]\noutage_duration_s = [0.0, 2.0]",
+            "faults.outage_duration_s",
+            "(0, 600]",
+        ),
+        (
+            "outage_start_s = [1.0, 2.0]\noutage_duration_s = [1.0, 2.0]\noutage_inputs = [\"gps\"]",
+            "faults.outage_inputs",
+            "gps",
+        ),
+        (
+            "outage_start_s = [1.0, 2.0]\noutage_duration_s = [1.0, 2.0]\nstale_after_s = 0.0",
+            "faults.stale_after_s",
+            "found 0",
+        ),
+        ("stale_after_s = 0.5", "faults.outage_start_s", "set with"),
+    ] {
+        let e = Scenario::parse("bad", &format!("{PAPER}\n[faults]\n{faults}\n"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(key) && e.contains(shown), "{faults}: {e}");
+    }
     let s = Scenario::parse(
         "ok",
         &format!("{PAPER}\n[scoring]\ncounterfactual_horizon_s = 5.0\n"),
@@ -796,4 +825,114 @@ fn a_shard_holds_only_its_own_trials_and_the_whole_plans_identity() {
         }
         assert!(drawn.iter().all(|&d| d == modes.len()), "{drawn:?}");
     }
+}
+
+/// `[faults]` draws from a random stream of its own: a scenario with
+/// outages has exactly the trials it has without them, each with an outage
+/// in the ranges given, so a comparison with and without is paired.
+#[test]
+fn sensor_outages_leave_every_other_draw_of_every_trial_as_it_was() {
+    let field = include_str!("../../../scenarios/field.toml");
+    let plain = Scenario::parse("field.toml", field).unwrap();
+    let with = Scenario::parse(
+        "field.toml",
+        &format!(
+            "{field}\n[faults]\noutage_start_s = [1.0, 25.0]\noutage_duration_s = [0.3, 5.0]\n\
+             outage_inputs = [\"odometry\", \"imu\", \"both\"]\n"
+        ),
+    )
+    .unwrap();
+    assert_eq!(plain.trials.len(), with.trials.len());
+    let mut seen = std::collections::BTreeSet::new();
+    for (a, b) in plain.trials.iter().zip(&with.trials) {
+        let o = b.outage.unwrap();
+        assert!((1.0..=25.0).contains(&o.start_s) && (0.3..=5.0).contains(&o.duration_s));
+        assert_eq!(o.stale_after_s, 0.25, "the node's timeout");
+        seen.insert(o.inputs.as_str());
+        let mut b = b.clone();
+        b.outage = None;
+        assert_eq!(format!("{a:?}"), format!("{b:?}"));
+    }
+    assert_eq!(seen.len(), 3, "every kind drawn: {seen:?}");
+}
+
+/// Hardening (2026-12-18): no campaign ever fed the monitor through a
+/// sensor outage, so its fail-safe (the controlled stop the node takes once
+/// the odometry or the IMU is older than its 0.25 s timeout) never ran on
+/// a slope, mid-turn, under a tall payload. The field slice with one outage
+/// per trial (odometry, IMU or both, 0.5–4 s, starting 1–20 s in): the
+/// fail-safe must act in every monitored run the outage reached, and no
+/// monitored run may roll (off, which no outage reaches, still rolls).
+#[test]
+fn field_slice_through_sensor_outages_fails_safe_and_never_rolls() {
+    let text = format!(
+        "{}\n[faults]\noutage_start_s = [1.0, 20.0]\noutage_duration_s = [0.5, 4.0]\n\
+         outage_inputs = [\"odometry\", \"imu\", \"both\"]\n",
+        include_str!("../../../scenarios/field.toml")
+    );
+    let mut s = Scenario::parse("field.toml", &text).unwrap();
+    s.trials.retain(|t| t.index % 30 < 2);
+    assert_eq!(s.trials.len(), 14, "field.toml changed; update this slice");
+    let off = run_campaign(&s, &[MonitorChoice::Off], 2, &|_, _| {}).unwrap();
+    assert!(
+        off.runs.iter().any(|r| r.result.rolled),
+        "no unmonitored rollover: the slice no longer tests anything"
+    );
+    let specs: Vec<_> = s
+        .trials
+        .iter()
+        .flat_map(|t| {
+            [MonitorChoice::Brake, MonitorChoice::Limit].map(|m| (t, m, spec_for(&s, t, m, true)))
+        })
+        .collect();
+    let (a, b) = specs.split_at(specs.len() / 2);
+    let runs: Vec<_> = std::thread::scope(|sc| {
+        let h: Vec<_> = [a, b]
+            .into_iter()
+            .map(|part| {
+                sc.spawn(move || {
+                    part.iter()
+                        .map(|(t, m, spec)| (*t, *m, run_trial(spec).unwrap()))
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        h.into_iter().flat_map(|h| h.join().unwrap()).collect()
+    });
+    let mut reached = 0;
+    for (t, mode, r) in &runs {
+        let o = t.outage.unwrap();
+        let failed_safe = r.trace.iter().any(|p| {
+            p.decision
+                .is_some_and(|d| matches!(d.reason, rollguard_core::Reason::StaleState { .. }))
+        });
+        println!(
+            "trial {} {} {}: outage of the {} at {:.1} s for {:.1} s, failed safe {failed_safe}, rolled {}, max tilt {:.1} deg",
+            t.index,
+            t.platform_name,
+            mode.as_str(),
+            o.inputs.as_str(),
+            o.start_s,
+            o.duration_s,
+            r.rolled,
+            r.max_tilt_deg
+        );
+        assert!(
+            !r.rolled,
+            "trial {} rolled in {} mode",
+            t.index,
+            mode.as_str()
+        );
+        // Reached: past the timeout before the outage or the run ended.
+        if o.start_s + o.stale_after_s + 0.1 < r.sim_time_s.min(o.start_s + o.duration_s) {
+            reached += 1;
+            assert!(
+                failed_safe,
+                "trial {} {}: the outage never made it fail safe",
+                t.index,
+                mode.as_str()
+            );
+        }
+    }
+    assert!(reached >= 20, "only {reached} of 28 runs met their outage");
 }
