@@ -12,7 +12,7 @@
 //! slopes, with tall payloads, mid-turn: the one stop no other trial
 //! reaches.
 
-use rollguard_core::{Attitude, MeasuredState, Twist};
+use rollguard_core::{Attitude, MeasuredState};
 
 use crate::sensors::SensorSample;
 
@@ -100,17 +100,28 @@ pub enum Feed {
 }
 
 /// The last reading of each input that reached the monitor, and the outage
-/// that withholds them.
+/// that withholds them (none: every reading passes straight through).
 #[derive(Clone, Copy, Debug)]
 pub struct SensorFeed {
-    outage: SensorOutage,
+    outage: Option<SensorOutage>,
     odometry: Option<SensorSample>,
     imu: Option<SensorSample>,
 }
 
+/// The state two readings give: the odometry's twist, the attitude the
+/// IMU orientation implies (NaN where that is not a rotation: the monitor
+/// fails safe), stamped with the older of the two.
+fn state_of(odometry: &SensorSample, imu: &SensorSample) -> MeasuredState {
+    MeasuredState {
+        twist: odometry.odom,
+        attitude: imu.attitude().unwrap_or(Attitude::new(f64::NAN, f64::NAN)),
+        stamp_s: odometry.stamp_s.min(imu.stamp_s),
+    }
+}
+
 impl SensorFeed {
     /// A feed that withholds what `outage` silences.
-    pub fn new(outage: SensorOutage) -> Self {
+    pub fn new(outage: Option<SensorOutage>) -> Self {
         Self {
             outage,
             odometry: None,
@@ -122,18 +133,24 @@ impl SensorFeed {
     /// program, when the sensors offer `sample` (the latest reading, None
     /// before the first).
     pub fn feed(&mut self, now_s: f64, t_s: f64, sample: Option<SensorSample>) -> Option<Feed> {
-        let out = self.outage.active(t_s);
-        if !(out && self.outage.inputs.odometry()) {
+        let Some(outage) = self.outage else {
+            return sample.map(|s| Feed::State {
+                state: state_of(&s, &s),
+                imu: Some(s),
+            });
+        };
+        let out = outage.active(t_s);
+        if !(out && outage.inputs.odometry()) {
             self.odometry = sample.or(self.odometry);
         }
-        let imu_fresh = !(out && self.outage.inputs.imu());
+        let imu_fresh = !(out && outage.inputs.imu());
         if imu_fresh {
             self.imu = sample.or(self.imu);
         }
         let (odometry, imu) = (self.odometry?, self.imu?);
         let odom_age_s = now_s - odometry.stamp_s;
         let imu_age_s = now_s - imu.stamp_s;
-        let limit = self.outage.stale_after_s;
+        let limit = outage.stale_after_s;
         if odom_age_s > limit || imu_age_s > limit {
             return Some(Feed::FailSafe {
                 age_s: odom_age_s.max(imu_age_s),
@@ -141,11 +158,7 @@ impl SensorFeed {
             });
         }
         Some(Feed::State {
-            state: MeasuredState {
-                twist: Twist::new(odometry.odom.v_mps, odometry.odom.w_radps),
-                attitude: imu.attitude().unwrap_or(Attitude::new(f64::NAN, f64::NAN)),
-                stamp_s: odometry.stamp_s.min(imu.stamp_s),
-            },
+            state: state_of(&odometry, &imu),
             imu: imu_fresh.then_some(sample).flatten(),
         })
     }
@@ -155,6 +168,7 @@ impl SensorFeed {
 mod tests {
     #![allow(clippy::unwrap_used)]
     use super::*;
+    use rollguard_core::Twist;
 
     fn sample(stamp_s: f64, v_mps: f64) -> SensorSample {
         SensorSample {
@@ -168,12 +182,12 @@ mod tests {
     }
 
     fn outage(inputs: OutageInputs) -> SensorFeed {
-        SensorFeed::new(SensorOutage {
+        SensorFeed::new(Some(SensorOutage {
             start_s: 1.0,
             duration_s: 1.0,
             inputs,
             stale_after_s: 0.25,
-        })
+        }))
     }
 
     #[test]
@@ -239,5 +253,16 @@ mod tests {
     #[test]
     fn no_reading_yet_gives_nothing() {
         assert_eq!(outage(OutageInputs::Both).feed(0.0, 0.0, None), None);
+        assert_eq!(SensorFeed::new(None).feed(0.0, 0.0, None), None);
+    }
+
+    #[test]
+    fn without_an_outage_every_reading_passes_through_however_old() {
+        let mut f = SensorFeed::new(None);
+        let s = sample(1.0, 0.8);
+        let Some(Feed::State { state, imu }) = f.feed(9.0, 8.0, Some(s)) else {
+            panic!("a reading 8 s old is the monitor's own to judge")
+        };
+        assert_eq!((state.twist, state.stamp_s, imu), (s.odom, 1.0, Some(s)));
     }
 }

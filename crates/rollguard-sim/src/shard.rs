@@ -241,7 +241,7 @@ pub fn plan_hash(scenario: &Scenario) -> String {
     for t in &scenario.trials {
         h.add(t);
     }
-    h.finish(&scenario.without_trials())
+    h.finish(scenario)
 }
 
 /// [`plan_hash`] taken as the trials are drawn, without holding them: add
@@ -256,7 +256,7 @@ impl PlanHasher {
         let _ = write!(self.0, "{trial:?}");
     }
 
-    /// The hash, given the scenario's other fields.
+    /// The hash, given the scenario (its trials are not read).
     pub fn finish(mut self, rest: &Scenario) -> String {
         let _ = write!(self.0, "{:?}", rest.without_trials());
         self.0.hex()

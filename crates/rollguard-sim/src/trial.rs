@@ -570,7 +570,7 @@ pub fn run_trial(spec: &TrialSpec) -> Result<TrialResult, TrialError> {
     // Whether the previous tick intervened, and whether the stretch it
     // belongs to has come to a stop yet.
     let (mut was_intervening, mut stopped) = (false, false);
-    let mut outage_feed = spec.outage.map(SensorFeed::new);
+    let mut feed = SensorFeed::new(spec.outage);
     for tick_index in 0..n_ticks {
         let reached_before = plant.autonomy.waypoints_reached();
         let Sensed {
@@ -583,39 +583,10 @@ pub fn run_trial(spec: &TrialSpec) -> Result<TrialResult, TrialError> {
         if plant.autonomy.waypoints_reached() > reached_before {
             result.waypoint_times_s.push(t);
         }
-        let fed = outage_feed.as_mut().map(|f| f.feed(now, t, sample));
-        let decision = monitor.as_mut().map(|guard| {
-            if let Some(fed) = fed {
-                return step_through_outage(guard, now, fed, command);
-            }
-            if let (Guard::Rollguard(m), Some(s)) = (&mut *guard, sample) {
-                // A rejected sample makes the monitor fail safe by itself.
-                let _ = m.observe_specific_force(s.stamp_s, s.specific_force_mps2);
-                // The gyro: its yaw rate beside the wheels' (a slewing
-                // chassis), its roll and pitch rates as the energy of a
-                // chassis already tipping.
-                let _ = m.observe_angular_velocity(s.stamp_s, s.angular_rate_radps);
-            }
-            let state = match sample {
-                Some(s) => MeasuredState {
-                    twist: s.odom,
-                    attitude: s
-                        .attitude()
-                        .unwrap_or(rollguard_core::Attitude::new(f64::NAN, f64::NAN)),
-                    stamp_s: s.stamp_s,
-                },
-                // No reading yet: an infinitely old one (fails safe).
-                None => MeasuredState {
-                    twist: Twist::ZERO,
-                    attitude: rollguard_core::Attitude::LEVEL,
-                    stamp_s: f64::NEG_INFINITY,
-                },
-            };
-            match guard {
-                Guard::Rollguard(m) => m.step(now, &state, command),
-                Guard::Baseline(b) => b.step(&state, command),
-            }
-        });
+        let fed = feed.feed(now, t, sample);
+        let decision = monitor
+            .as_mut()
+            .map(|guard| step_guard(guard, now, fed, command));
         let output = decision.map_or(command, |d| d.output);
         let intervening = decision.is_some_and(|d| d.intervened());
         if let Some(d) = decision.filter(|_| intervening) {
@@ -706,19 +677,20 @@ pub fn run_trial(spec: &TrialSpec) -> Result<TrialResult, TrialError> {
     Ok(result)
 }
 
-/// One tick of `guard` fed through a sensor outage ([`SensorFeed`]): the
-/// IMU observed where it delivered, the state stepped while every input is
-/// within the node's timeout, the fail-safe past it, as the ROS node
-/// steps the monitor. A baseline is stepped with the aged state (it has no
-/// fail-safe of its own), or a standstill reading once it is past the
-/// timeout.
-fn step_through_outage(
+/// One tick of `guard` on what the sensors fed it ([`SensorFeed`]): the
+/// IMU observed where it delivered (a rejected sample makes the monitor
+/// fail safe by itself; the gyro's yaw rate goes beside the wheels', its
+/// roll and pitch rates as the energy of a chassis already tipping), the
+/// state stepped, the fail-safe where an outage has aged an input past the
+/// node's timeout, as the ROS node steps the monitor. A baseline is stepped
+/// with the state (it has no fail-safe of its own), or an unread one.
+fn step_guard(
     guard: &mut Guard,
     now_s: f64,
     fed: Option<Feed>,
     command: Twist,
 ) -> rollguard_core::Decision {
-    // No reading yet: an infinitely old one (fails safe), as without one.
+    // No reading yet: an infinitely old one (fails safe).
     let unread = MeasuredState {
         twist: Twist::ZERO,
         attitude: rollguard_core::Attitude::LEVEL,
