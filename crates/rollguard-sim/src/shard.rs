@@ -300,6 +300,18 @@ pub struct RunOptions {
 }
 
 impl RunOptions {
+    /// The whole plan of the scenario `text` (`path` names it in errors) as
+    /// run with these options: parsed, limited to `--trials`, with the
+    /// counterfactual options set.
+    pub fn whole_plan(&self, path: &str, text: &str) -> Result<Scenario, ScenarioError> {
+        let mut scenario = Scenario::parse(path, text)?;
+        if let Some(n) = self.trials_limit {
+            scenario.limit_trials(n);
+        }
+        self.apply(&mut scenario);
+        Ok(scenario)
+    }
+
     /// Sets the counterfactual options on `scenario`.
     pub fn apply(&self, scenario: &mut Scenario) {
         scenario.score_interventions = self.counterfactual;
@@ -1091,20 +1103,20 @@ pub fn scenario_as_run(manifest: &Manifest, dir: &Path) -> Result<Scenario, Part
 /// trials' platforms and slopes are the same where only monitor defaults
 /// changed, since those draws do not read them.
 pub fn scenario_of(manifest: &Manifest, dir: &Path) -> Result<Scenario, PartError> {
-    let mut scenario = Scenario::parse(
+    RunOptions {
+        modes: manifest.modes.clone(),
+        trials_limit: manifest.trials_limit,
+        counterfactual: manifest.counterfactual,
+        horizon_s: Some(manifest.counterfactual_horizon_s),
+    }
+    .whole_plan(
         manifest.scenario_path.as_deref().unwrap_or("(built in)"),
         &manifest.scenario_text,
     )
     .map_err(|source| PartError::Scenario {
         dir: dir.to_path_buf(),
         source: Box::new(source),
-    })?;
-    if let Some(k) = manifest.trials_limit {
-        scenario.limit_trials(k);
-    }
-    scenario.score_interventions = manifest.counterfactual;
-    scenario.counterfactual.horizon_s = manifest.counterfactual_horizon_s;
-    Ok(scenario)
+    })
 }
 
 /// Checks that the partials `shards` (folder, manifest) are of one

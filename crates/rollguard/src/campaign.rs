@@ -342,11 +342,9 @@ pub fn run(argv: Vec<OsString>) -> Result<()> {
         );
         return run_shard(&plan, manifest, jobs, &inputs, &out, as_json);
     }
-    let mut scenario = Scenario::parse(&source, &text).map_err(|e| UsageError(e.to_string()))?;
-    if let Some(n) = trials {
-        scenario.limit_trials(n);
-    }
-    options.apply(&mut scenario);
+    let scenario = options
+        .whole_plan(&source, &text)
+        .map_err(|e| UsageError(e.to_string()))?;
     if let Some(sweep) = &sweep {
         if shard_spec.is_some() {
             return Err(UsageError(
